@@ -35,9 +35,10 @@ from . import symbolic
 from .flat import Variability
 from .parameters import dependency_order, evaluate, parameter_values
 from .eventcode import event_source
-from .events import plan_events
+from .events import plan_events, relation_descriptions
 from .pycode import PRELUDE, Printer, UnsupportedExpression
 from .vectorize import ARRAYS_LINE, GatheredLeaves, IndexTable, group_by_shape, group_statement, needs_errstate
+from .structure.explicit import eliminate_explicit
 from .structure.structured import StructuredDAE
 
 
@@ -50,7 +51,10 @@ class CompiledModel:
     system: object
     """`runtime.system.DAESystem`."""
     structured: StructuredDAE | None = None
+    """The structure stage's system (reports, state selection)."""
     timings: dict[str, float] = field(default_factory=dict)
+    generated: StructuredDAE | None = None
+    """The system the code computes: `structured` without its closed-form algebraics."""
 
 
 @dataclass(frozen=True)
@@ -88,11 +92,20 @@ def _plan(structured: StructuredDAE) -> _Plan:
     return _Plan(list(layout.y), dict(layout.derivative_index), params, inputs, names)
 
 
-def generate(structured: StructuredDAE) -> CompiledModel:
-    """Generate and load the code of `structured` (see module docstring)."""
+def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
+    """Generate and load the code of `structured` (see module docstring).
+
+    With `explicit`, algebraic unknowns solvable in closed form are first
+    removed from the system and computed as outputs (`eliminate_explicit`).
+    """
+    full = structured
+    if explicit:
+        structured = eliminate_explicit(structured, *_monitored(structured))
     plan = _plan(structured)
+    solved = {s.symbol: s.value for s in structured.explicit}
     events = plan_events(structured, {symbolic.var(v.name) for v in plan.params
-                                      if v.variability != Variability.DISCRETE})
+                                      if v.variability != Variability.DISCRETE},
+                         relation_descriptions(full, solved) if solved else None)
     offset = len(plan.params)
     printer = Printer(plan.code, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
     residuals = [eq.residual for eq in structured.equations]
@@ -117,8 +130,8 @@ def generate(structured: StructuredDAE) -> CompiledModel:
     source = "\n\n".join(parts)
     namespace = load_source(source, structured.flat.name)
     system = namespace["make_system"](source)
-    system.reselect = reselector(lambda: structured)
-    return CompiledModel(source, system, structured)
+    system.reselect = reselector(lambda: full)
+    return CompiledModel(source, system, full, generated=structured)
 
 
 def reselector(get_structured):
@@ -141,6 +154,17 @@ def reselector(get_structured):
             systems[key] = generate(candidate).system
         return systems[key]
     return switch
+
+
+def _monitored(structured: StructuredDAE) -> tuple[set, set]:
+    """Rows and candidate symbols of the state-selection groups watched at run time."""
+    context = structured.selection_context
+    rows, symbols = set(), set()
+    for group in structured.state_groups if context is not None else ():
+        if not _constant_block(structured, group, context):
+            rows.update(group.eqs)
+            symbols.update(context.space.symbols[v] for v in group.candidates)
+    return rows, symbols
 
 
 def _state_groups(structured: StructuredDAE) -> list[dict]:
@@ -311,7 +335,12 @@ def _json_literal(data) -> str:
 
 
 def _outputs_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
-    """Every flat unknown not in y (aliases), so results show every name."""
+    """Every flat unknown not in y (aliases, closed-form algebraics), so results show every name."""
+    return _function("outputs", _outputs(structured, plan)[1], printer)
+
+
+def _outputs(structured: StructuredDAE, plan: _Plan) -> tuple[list[str], list]:
+    """Names and expressions of the outputs, in declaration order."""
     in_y = {s.name for s in plan.y}
     names, exprs = [], []
     for variable in structured.flat.variables.values():
@@ -324,7 +353,7 @@ def _outputs_function(structured: StructuredDAE, plan: _Plan, printer: Printer) 
         elif variable.top_level and variable.causality == "input":
             names.append(variable.name)
             exprs.append(symbolic.var(variable.name))
-    return f"OUTPUT_NAMES = {names!r}\n\n\n" + _function("outputs", exprs, printer)
+    return names, exprs
 
 
 def _init_functions(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
@@ -369,6 +398,8 @@ def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -
             continue
         target = plan.code(symbol.name)
         lines.append(f"        {target} = {target} - ({printer.print(residual)}) / ({printer.print(coefficient)})")
+    if lines[-1] == "    try:":
+        lines.append("        pass")
     lines += ["    except (ZeroDivisionError, ValueError, OverflowError):", "        pass",
               "    return np.array(y, dtype=float), np.array(yp, dtype=float)"]
     return "\n".join(lines)
@@ -407,6 +438,7 @@ def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int) -> str:
         "nominal": nominal,
         "fixed": list(structured.init.fixed),
         "input_names": [v.name for v in plan.inputs],
+        "output_names": _outputs(structured, plan)[0],
         "output_signals": [v.name for v in structured.flat.variables.values()
                            if v.top_level and v.causality == "output"],
         "input_defaults": [evaluate(v.start, defaults, 0.0) for v in plan.inputs],
@@ -444,7 +476,7 @@ def make_system(source=""):
         param_names=list(meta["param_names"]), p=p, nominal=np.array(meta["nominal"], dtype=float),
         input_names=list(meta["input_names"]),
         input_defaults=np.array(meta["input_defaults"], dtype=float),
-        output_names=list(OUTPUT_NAMES), outputs=outputs, output_signals=list(meta["output_signals"]),
+        output_names=list(meta["output_names"]), outputs=outputs, output_signals=list(meta["output_signals"]),
         init_residual=init_residual, init_jacobian=init_jacobian,
         init_y_pattern=None if init_residual is None else pattern(INIT_JACOBIAN_Y_PATTERN, n_init),
         init_yp_pattern=None if init_residual is None else pattern(INIT_JACOBIAN_YP_PATTERN, n_init),

@@ -89,11 +89,19 @@ def _samples(expr, found: list) -> None:
             _samples(arg, found)
 
 
-def plan_events(structured, known: set) -> EventPlan:
-    """Indicators, time events and branches of `structured`; `known` are the parameter symbols."""
+def plan_events(structured, known: set, descriptions: dict | None = None) -> EventPlan:
+    """Indicators, time events and branches of `structured`; `known` are the parameter symbols.
+
+    `descriptions` maps relations to the text users wrote (`relation_descriptions`), for
+    relations whose variables were substituted after the structure stage.
+    """
     indicators: dict = {}
     time_events: dict = {}
-    sources = [(eq.residual, _where(eq.span)) for eq in structured.equations]
+    # relations of equations solved in closed form are held like those of the system; they come
+    # first so an indicator is located where its relation was written, not where it was substituted
+    sources = [(solved.symbol - solved.value, _where(solved.equation.span)) for solved in structured.explicit]
+    sources += [(eq.residual, _where(eq.span)) for eq in structured.equations]
+    n_equations = len(sources)
     branches = []
     mapping = alias_mapping(structured)
     for clause, when in enumerate(structured.flat.whens):
@@ -115,19 +123,19 @@ def plan_events(structured, known: set) -> EventPlan:
         found: list = []
         _relations(expr, found)
         for relation in found:
-            _classify(relation, where, known, indicators, time_events)
-            if number < len(structured.equations) and not relation.free_symbols <= known:
+            description = (descriptions or {}).get(relation) or symbolic.to_modelica(relation)
+            _classify(relation, where, known, indicators, time_events, description)
+            if number < n_equations and not relation.free_symbols <= known:
                 frozen.setdefault(relation, None)
     return EventPlan(tuple(indicators.values()), tuple(time_events.values()), tuple(branches), tuple(frozen))
 
 
-def _classify(relation, where, known, indicators, time_events) -> None:
+def _classify(relation, where, known, indicators, time_events, description) -> None:
     left, right = relation.args
     g = left - right
     symbols = g.free_symbols
     if symbols <= known:
         return
-    description = symbolic.to_modelica(relation)
     if symbols <= known | {symbolic.TIME}:
         slope = g.diff(symbolic.TIME)
         if slope != 0 and not slope.free_symbols - known:
@@ -138,6 +146,14 @@ def _classify(relation, where, known, indicators, time_events) -> None:
     key = se.expand(g)
     if key not in indicators and se.expand(-g) not in indicators:
         indicators[key] = Indicator(g, description, where)
+
+
+def relation_descriptions(structured, mapping: dict) -> dict:
+    """Relation with `mapping` substituted -> its text in the equations of `structured`."""
+    found: list = []
+    for eq in structured.equations:
+        _relations(eq.residual, found)
+    return {substitute(relation, mapping): symbolic.to_modelica(relation) for relation in found}
 
 
 def alias_mapping(structured) -> dict:

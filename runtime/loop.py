@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from .base import EVENT_TOL, locate_events
+from .consistent import consistent_columns
 from .events import EventError, EventHandler
 from .initialization import InitializationError
 from .stateselect import SWITCH_RATIO, LayoutMap, selection_quality, switch_system
@@ -227,14 +228,19 @@ class Run:
         return [], t_new, None
 
     def _record(self, dense, t_end: float) -> None:
-        if self.to_original is None:
-            self.recorder.record_step(dense, t_end, self.p)
-        else:
-            convert = self.to_original
+        system, p, convert = self.system, self.p, self.to_original
 
+        def consistent(ts):  # y' and algebraics solved at the output times, in the system that stepped
+            ts = np.atleast_1d(ts)
+            y, yp = dense(ts)
+            return consistent_columns(system, ts, y, yp, np.repeat(p[:, None], len(ts), axis=1), self.u)
+
+        if convert is None:
+            self.recorder.record_step(consistent, t_end, p)
+        else:
             def mapped(ts):
-                return convert.apply(*dense(ts))
-            self.recorder.record_step(mapped, t_end, self.p)
+                return convert.apply(*consistent(ts), ts, p, self.u)
+            self.recorder.record_step(mapped, t_end, p)
 
     def _event(self, t, y, yp, cause: str):
         start = time.perf_counter()

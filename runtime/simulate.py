@@ -153,9 +153,10 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
         return _result(system, recorder, p, u, "failed", f"{exc} (at t={t0:.10g})", t0, {}, timings, [])
     timings["initialize"] = time.perf_counter() - start
     recorder.record_first(y0, yp0, p)
-    if system.n == 0:  # nothing to integrate: outputs depend on t, p and u only
-        recorder.count = len(grid)
-        return _result(system, recorder, p, u, "success", "", t1, {}, timings, [])
+    if system.n == 0:  # outputs depend on t, p and u only: walk through time and its events
+        from .noneleft import NoUnknowns
+
+        cls = NoUnknowns
     start = time.perf_counter()
 
     def make_solver(sys_, t, y, yp, t_bound, p_):

@@ -93,9 +93,12 @@ def _sigma_min(block: np.ndarray) -> float:
     return float(np.linalg.svd(block, compute_uv=False)[-1])
 
 
-def named_values(system: DAESystem, y, yp, p) -> dict[str, float]:
-    """Every quantity of the point by name: y, `der(x)` of states from y', parameters."""
+def named_values(system: DAESystem, y, yp, p, t: float = 0.0, u=None) -> dict[str, float]:
+    """Every quantity of the point by name: parameters, outputs (aliases and closed-form
+    algebraics), y, and `der(x)` of states from y'."""
     values = dict(zip(system.param_names, map(float, p)))
+    if system.outputs is not None and system.output_names and u is not None:
+        values.update(zip(system.output_names, map(float, system.outputs(t, y, yp, p, u))))
     values.update(zip(system.names, map(float, y)))
     for i in np.flatnonzero(system.differential):
         values[f"der({system.names[i]})"] = float(yp[i])
@@ -104,11 +107,20 @@ def named_values(system: DAESystem, y, yp, p) -> dict[str, float]:
 
 @dataclass(frozen=True)
 class LayoutMap:
-    """Maps (y, y') of one system onto the layout of another with the same variables (by name)."""
+    """Maps (y, y') of one system onto the layout of another with the same variables (by name).
+
+    Systems of two dummy choices can differ in which algebraics they compute in closed form
+    (outputs) rather than carry in y: a destination y missing from the source y is then read
+    from the source's outputs (`apply` with `t`, `p`, `u`).
+    """
 
     source_of_y: np.ndarray
     """For each destination y: index into the stacked source [y; y'], or -1 (unknown: 0)."""
     source_of_yp: np.ndarray
+    from_outputs: tuple = ()
+    """(destination y index, source output index) of destination unknowns the source computes."""
+    outputs: object = None
+    """The source's `outputs(t, y, yp, p, u)`."""
 
     @classmethod
     def between(cls, src: DAESystem, dst: DAESystem) -> "LayoutMap":
@@ -118,23 +130,38 @@ class LayoutMap:
             where[f"der({src.names[i]})"] = n + i
         of_y = np.array([where.get(name, -1) for name in dst.names], dtype=int)
         of_yp = np.array([where.get(f"der({name})", -1) for name in dst.names], dtype=int)
-        return cls(of_y, of_yp)
+        output_index = {name: k for k, name in enumerate(src.output_names or ())}
+        from_outputs = tuple((i, output_index[dst.names[i]]) for i in np.flatnonzero(of_y < 0)
+                             if dst.names[i] in output_index)
+        return cls(of_y, of_yp, from_outputs, src.outputs if from_outputs else None)
 
-    def apply(self, y: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Destination (y, y') from source values (1-D, or 2-D with one column per time)."""
+    def apply(self, y: np.ndarray, yp: np.ndarray, t=None, p=None, u=None) -> tuple[np.ndarray, np.ndarray]:
+        """Destination (y, y') from source values (1-D, or 2-D with one column per time `t`);
+        `u` is the input function of time."""
         stacked = np.concatenate([y, yp], axis=0)
         padded = np.concatenate([stacked, np.zeros((1,) + stacked.shape[1:])], axis=0)
-        return padded[self.source_of_y], padded[self.source_of_yp]
+        y_dst, yp_dst = padded[self.source_of_y], padded[self.source_of_yp]
+        if self.from_outputs and t is not None:
+            rows = [i for i, _ in self.from_outputs]
+            picks = [k for _, k in self.from_outputs]
+            if np.ndim(y) == 1:
+                y_dst[rows] = np.asarray(self.outputs(t, y, yp, p, u(t)))[picks]
+            else:
+                for c, tc in enumerate(np.atleast_1d(t)):
+                    y_dst[rows, c] = np.asarray(self.outputs(tc, y[:, c], yp[:, c], p, u(tc)))[picks]
+        return y_dst, yp_dst
 
 
 def switch_system(system: DAESystem, t: float, y, yp, p, u):
     """(new system, consistent y, y') with dummies chosen at this point, or None if the choice stands."""
     if system.reselect is None:
         return None
-    new = system.reselect(named_values(system, y, yp, p))
+    values = named_values(system, y, yp, p, t, u)
+    new = system.reselect(values)
     if new is None:
         return None
-    y_new, yp_new = LayoutMap.between(system, new).apply(np.asarray(y, float), np.asarray(yp, float))
+    y_new, yp_new = LayoutMap.between(system, new).apply(np.asarray(y, float), np.asarray(yp, float),
+                                                         t, p, lambda _: u)
     held = replace(new, y0=y_new, yp0=yp_new, fixed=np.array(new.differential, bool), init_residual=None,
                    init_jacobian=None, start_values=None, refine_start=None)
     y_new, yp_new = initialize(held, t, p, u)

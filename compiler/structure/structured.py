@@ -82,4 +82,7 @@ class StructuredDAE:
     state_groups: tuple = ()
     """Candidate groups for dynamic state selection (`dummy.Group`)."""
     selection_context: object = field(default=None, compare=False, repr=False)
+    explicit: tuple = ()
+    """`explicit.Solved` of each algebraic unknown solved in closed form and removed from the
+    system (`explicit.eliminate_explicit`), in BLT order; its value is also in `aliases`."""
     """What `analyze.reselect` needs to choose the dummies again (`analyze.SelectionContext`)."""

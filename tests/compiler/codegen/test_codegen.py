@@ -24,16 +24,45 @@ def _random_point(system, rng):
     return rng.normal(size=n), rng.normal(size=n), system.p.copy(), np.zeros(len(system.input_names))
 
 
+def _point_values(structured, system, y, yp, p) -> dict:
+    """Symbol -> value at (y, y', p) in the layout of `structured`."""
+    import symengine as se
+
+    values = {symbol: y[i] for i, symbol in enumerate(structured.layout.y)}
+    values.update({symbol: yp[i] for symbol, i in structured.layout.derivative_index.items()})
+    values.update({se.Symbol(n): p[k] for k, n in enumerate(system.param_names)})
+    return values
+
+
 def test_residual_equals_direct_evaluation_of_the_equations(compiled):
-    structured, system = compiled.structured, compiled.system
+    structured, system = compiled.generated, compiled.system
     rng = np.random.default_rng(1)
     for _ in range(5):
         y, yp, p, u = _random_point(system, rng)
-        values = {symbol: y[i] for i, symbol in enumerate(structured.layout.y)}
-        values.update({symbol: yp[i] for symbol, i in structured.layout.derivative_index.items()})
-        values.update({__import__("symengine").Symbol(n): p[k] for k, n in enumerate(system.param_names)})
+        values = _point_values(structured, system, y, yp, p)
         direct = [evaluate(eq.residual, values) for eq in structured.equations]
         np.testing.assert_allclose(system.residual(0.0, y, yp, p, u), direct, rtol=1e-12, atol=1e-12)
+
+
+def test_closed_form_algebraics_satisfy_the_full_system(compiled):
+    """With the eliminated unknowns computed from their expressions (in BLT order), every equation
+    of the structure stage's system either vanishes (it defined one of them) or equals a residual
+    of the generated system, in order."""
+    full, reduced, system = compiled.structured, compiled.generated, compiled.system
+    assert len(full.equations) - len(reduced.equations) == len(reduced.explicit) > 0
+    rng = np.random.default_rng(3)
+    y, yp, p, u = _random_point(system, rng)
+    values = _point_values(reduced, system, y, yp, p)
+    for solved in reduced.explicit:  # in BLT order: each value uses only what is known so far
+        values[solved.symbol] = evaluate(solved.value, values)
+    direct = np.array([evaluate(eq.residual, values) for eq in full.equations])
+    vanishing = np.abs(direct) < 1e-12
+    assert vanishing.sum() == len(reduced.explicit)
+    np.testing.assert_allclose(direct[~vanishing], system.residual(0.0, y, yp, p, u), rtol=1e-12, atol=1e-12)
+    outputs = dict(zip(system.output_names, system.outputs(0.0, y, yp, p, u)))
+    for solved in reduced.explicit:
+        if solved.symbol.name in outputs:
+            assert outputs[solved.symbol.name] == pytest.approx(values[solved.symbol], rel=1e-12, abs=1e-12)
 
 
 def test_jacobians_equal_finite_differences(compiled):
