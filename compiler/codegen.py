@@ -103,6 +103,7 @@ def generate(structured: StructuredDAE) -> CompiledModel:
             _jacobian_function("jacobian", residuals, plan, printer),
             _outputs_function(structured, plan, printer),
             _init_functions(structured, plan, printer),
+            _simplified_functions(structured, plan, printer),
             _start_function(structured, plan, printer),
             _refine_function(structured, plan, printer),
             _param_update_function(plan, printer),
@@ -335,6 +336,37 @@ def _init_functions(structured: StructuredDAE, plan: _Plan, printer: Printer) ->
         _jacobian_function("init_jacobian", residuals, plan, printer)
 
 
+def _simplified_functions(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
+    """`simplified_residual`/`simplified_jacobian` and `simplified_init_*`: F and the initial
+    equations with every `homotopy(actual, simplified)` replaced by `simplified`, same layout.
+
+    Consistent initialization starts its continuation s*F_actual + (1 - s)*F_simplified
+    from the solution of these (Modelica §3.7.4.4). Without homotopy they are None, and a
+    group of equations without homotopy shares the actual functions; so a model without
+    homotopy pays one scan of its residuals for this.
+    """
+    residuals = [eq.residual for eq in structured.equations]
+    init = [eq.residual for eq in structured.init.equations]
+    has_main, has_init = (any(symbolic.has_homotopy(r) for r in group) for group in (residuals, init))
+    if not (has_main or has_init):
+        return "simplified_residual = simplified_jacobian = None"
+    return "\n\n\n".join([_simplified_group("", residuals, has_main, plan, printer),
+                           _simplified_group("init_", init, has_init, plan, printer)])
+
+
+def _simplified_group(prefix: str, residuals, has_homotopy: bool, plan: _Plan, printer: Printer) -> str:
+    """`simplified_{prefix}residual` and `..._jacobian` with their patterns (aliases of the actual
+    ones when `residuals` have no homotopy)."""
+    name, upper = f"simplified_{prefix}", f"{prefix.upper()}JACOBIAN"
+    if not has_homotopy:
+        return (f"{name}residual, {name}jacobian = {prefix}residual, {prefix}jacobian\n"
+                f"SIMPLIFIED_{upper}_Y_PATTERN = {upper}_Y_PATTERN\n"
+                f"SIMPLIFIED_{upper}_YP_PATTERN = {upper}_YP_PATTERN")
+    simplified = [symbolic.homotopy_simplified(r) for r in residuals]
+    return _function(f"{name}residual", simplified, printer) + "\n\n\n" + \
+        _jacobian_function(f"{name}jacobian", simplified, plan, printer)
+
+
 def _start_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
     """y0(p): start values of y (derivative unknowns and variables without start: 0)."""
     exprs = []
@@ -421,6 +453,8 @@ def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int) -> str:
 MAKE_SYSTEM = '''\
 def make_system(source=""):
     """The DAESystem of this model."""
+    from dataclasses import replace
+
     try:
         from mphlang.runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern
     except ImportError:  # a standalone copy written by `mph compile`
@@ -436,7 +470,7 @@ def make_system(source=""):
     p = param_update(np.array(meta["p"], dtype=float))
     n_init = 0 if init_residual is None else len(init_residual(
         0.0, np.zeros(n), np.zeros(n), p, np.array(meta["input_defaults"], dtype=float)))
-    return DAESystem(
+    system = DAESystem(
         names=list(meta["names"]), differential=np.array(meta["differential"], dtype=bool),
         residual=residual, jacobian=jacobian,
         jac_y_pattern=pattern(JACOBIAN_Y_PATTERN, n), jac_yp_pattern=pattern(JACOBIAN_YP_PATTERN, n),
@@ -458,5 +492,14 @@ def make_system(source=""):
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),
         relations=tuple(meta["relations"]), relation_values=relation_values,
     )
+    if simplified_residual is not None:  # the model has homotopy(): its simplified system, same layout
+        system.simplified = replace(
+            system, residual=simplified_residual, jacobian=simplified_jacobian,
+            jac_y_pattern=pattern(SIMPLIFIED_JACOBIAN_Y_PATTERN, n),
+            jac_yp_pattern=pattern(SIMPLIFIED_JACOBIAN_YP_PATTERN, n),
+            init_residual=simplified_init_residual, init_jacobian=simplified_init_jacobian,
+            init_y_pattern=None if init_residual is None else pattern(SIMPLIFIED_INIT_JACOBIAN_Y_PATTERN, n_init),
+            init_yp_pattern=None if init_residual is None else pattern(SIMPLIFIED_INIT_JACOBIAN_YP_PATTERN, n_init))
+    return system
 '''
 """Appended to every generated module: builds the DAESystem from the functions above."""

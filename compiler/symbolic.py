@@ -88,6 +88,34 @@ def function_name(expr: se.Basic) -> str | None:
     return None
 
 
+def _homotopy_calls(expr: se.Basic) -> list:
+    """The `homotopy(actual, simplified)` applications in `expr` (any depth)."""
+    if not hasattr(expr, "atoms"):
+        return []
+    return [f for f in expr.atoms(se.Function) if function_name(f) == "homotopy"]
+
+
+def has_homotopy(expr: se.Basic) -> bool:
+    """Whether `expr` calls `homotopy`."""
+    return bool(_homotopy_calls(expr))
+
+
+def homotopy_simplified(expr: se.Basic) -> se.Basic:
+    """`expr` with every `homotopy(actual, simplified)` replaced by `simplified` (Modelica §3.7.4.4).
+
+    The system of these expressions is the start of the initialization's
+    continuation s*actual + (1 - s)*simplified (`runtime.initialization`).
+    Each pass replaces the outermost calls; a call nested in a simplified
+    argument is replaced in the next pass.
+    """
+    for _ in range(64):  # nesting depth
+        calls = _homotopy_calls(expr)
+        if not calls:
+            break
+        expr = expr.xreplace({call: call.args[1] for call in calls})
+    return expr
+
+
 def free_symbols(expr: se.Basic) -> set[se.Symbol]:
     """The symbols `expr` depends on."""
     return set(expr.free_symbols) if hasattr(expr, "free_symbols") else set()

@@ -116,7 +116,7 @@ class Model:
         atol = rtol * 1e-2 if atol is None else atol
         started = time.perf_counter()
         result = run_simulation(system, t0, t1, solver=solver, rtol=rtol, atol=atol, interval=interval,
-                                points=points, params=params, inputs=inputs)
+                                points=points, params=params, inputs=inputs, simplified=system.simplified)
         self.timings["simulate"] = time.perf_counter() - started
         result.timings.update({stage: seconds - before.get(stage, 0.0) for stage, seconds in self.timings.items()})
         return result
@@ -141,14 +141,17 @@ class Model:
         u = input_function(system, inputs)
         point = system
         if t > t0:
-            result = run_simulation(system, t0, t, params=params, inputs=inputs, points=2)
+            result = run_simulation(system, t0, t, params=params, inputs=inputs, points=2,
+                                    simplified=system.simplified)
             if result.status == "failed":
                 raise ModelUsageError(f"cannot linearize at t = {t}: {result.message}")
             y_end = [result[name][-1] for name in system.names]
             point = replace(system, y0=np.array(y_end), fixed=np.array(system.differential),
                             init_residual=None, init_jacobian=None, start_values=None)
         try:
-            y, yp = initialize(point, max(t, t0), p, u(max(t, t0)))
+            # the simplified system matches `point` only when no states were fixed from a run
+            simplified = system.simplified if point is system else None
+            y, yp = initialize(point, max(t, t0), p, u(max(t, t0)), simplified=simplified)
         except InitializationError as exc:
             raise ModelUsageError(f"cannot linearize at t = {t}: {exc}") from None
         return linearize(system, max(t, t0), y, yp, p, u(max(t, t0)), list(system.output_signals))

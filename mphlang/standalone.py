@@ -24,7 +24,8 @@ from mphlang_runtime.simulate import simulate  # noqa: E402
 system = model.make_system()
 experiment = system.experiment
 stop = float(sys.argv[1]) if len(sys.argv) > 1 else experiment.get("StopTime", 1.0)
-result = simulate(system, experiment.get("StartTime", 0.0), stop, rtol=experiment.get("Tolerance", 1e-6))
+result = simulate(system, experiment.get("StartTime", 0.0), stop, rtol=experiment.get("Tolerance", 1e-6),
+                  simplified=system.simplified)
 result.to_csv(Path(__file__).resolve().parent / "result.csv")
 print(result.status, result.t_reached, "->", "result.csv")
 '''

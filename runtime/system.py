@@ -142,6 +142,11 @@ class DAESystem:
     used in initialization and solver failure messages."""
     init_equation_descriptions: list[str] = field(default_factory=list)
     """Optional: the same for each row of `init_residual`."""
+    simplified: DAESystem | None = None
+    """The same system with every `homotopy(actual, simplified)` replaced by its simplified
+    argument (same y, y', p and rows), or None when the model has no homotopy. Consistent
+    initialization continues from it when Newton fails on the actual equations
+    (`runtime.initialization.initialize(..., simplified=...)`)."""
 
     def __post_init__(self) -> None:
         if self.nominal is None:
