@@ -3,7 +3,8 @@
 - Every relation `a < b` (also <=, >, >=) in an `if` expression of an
   equation, or in a `when` condition, becomes an indicator g = a - b; an
   event is a sign change of g. Relations inside `noEvent(...)` do not
-  (Modelica §8.5), nor do relations of parameters only.
+  (Modelica §8.5), nor inside `smooth(n, ...)` with n >= 1 (§3.7.4.2), nor
+  do relations of parameters only.
 - A relation of `time` and parameters that is linear in `time` is a *time
   event*: its instant t* = time - g/(dg/dtime) is scheduled and hit
   exactly, with no root finding; so are the instants of `sample(start,
@@ -64,8 +65,8 @@ class EventPlan:
 
 
 def _relations(expr, found: list) -> None:
-    """Append the relational subexpressions of `expr` that are not inside `noEvent`."""
-    if isinstance(expr, se.FunctionSymbol) and expr.get_name() == "noEvent":
+    """Append the relational subexpressions of `expr` that are not inside `noEvent` or `smooth(n >= 1, ...)`."""
+    if isinstance(expr, se.FunctionSymbol) and (expr.get_name() == "noEvent" or _is_smooth(expr)):
         return
     if type(expr).__name__ in _RELATIONS:
         if any(_is_no_event(arg) for arg in expr.args):
@@ -74,6 +75,15 @@ def _relations(expr, found: list) -> None:
     for arg in getattr(expr, "args", ()):
         if isinstance(arg, se.Basic):
             _relations(arg, found)
+
+
+def _is_smooth(expr) -> bool:
+    """`smooth(n, e)` with a literal n >= 1: e is continuously differentiable, so its relations
+    need no events (Modelica §3.7.4.2 leaves that to the tool); a kink of smooth(0, e) keeps them."""
+    if expr.get_name() != "smooth" or len(expr.args) != 2:
+        return False
+    order = expr.args[0]
+    return isinstance(order, se.Number) and float(order) >= 1
 
 
 def _is_no_event(expr) -> bool:

@@ -20,7 +20,7 @@ def _line_of(package: str, text: str) -> str:
 SWITCHING = [
     ("ElectricalTests.mph", "ElectricalTests.SwitchedRC", "time event", None),
     ("ElectricalTests.mph", "ElectricalTests.DiodeSweep", "diode.Maxexp < diode.v/diode.Vt",
-     _line_of("Electrical", "i = smooth(1, if v/Vt > Maxexp")),
+     _line_of("Electrical", "i = if v/Vt > Maxexp")),
     ("TranslationalTests.mph", "TranslationalTests.GapImpact", "gap.s_rel < gap.s_rel0",
      _line_of("Translational", "f = if s_rel < s_rel0")),
     ("HydraulicTests.mph", "HydraulicTests.CheckValveOneWay", "valve.p_crack < valve.dp", "Hydraulic.mph:"),
