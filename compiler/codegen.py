@@ -64,6 +64,10 @@ class _Plan:
     """FlatVariables in p order (parameters and constants in dependency order, then discrete)."""
     inputs: list
     names: dict[str, str]
+    y_columns: dict = field(default_factory=dict)
+    """Symbol -> column of dF/dy (`_state_links`: not the symbol of a state that is also a y')."""
+    links: tuple = ()
+    """Residual rows appended to F: y'_x - y_{der(x)} for each state der(x) (`_state_links`)."""
 
     def code(self, name: str) -> str:
         if name in self.names:
@@ -85,7 +89,29 @@ def _plan(structured: StructuredDAE) -> _Plan:
     names.update({s.name: f"yp[{i}]" for s, i in layout.derivative_index.items()})
     names.update({v.name: f"p[{k}]" for k, v in enumerate(params)})
     names.update({v.name: f"u[{k}]" for k, v in enumerate(inputs)})
-    return _Plan(list(layout.y), dict(layout.derivative_index), params, inputs, names)
+    y_columns, links = _state_links(layout, names)
+    return _Plan(list(layout.y), dict(layout.derivative_index), params, inputs, names, y_columns, links)
+
+
+def _state_links(layout, names: dict[str, str]) -> tuple[dict, tuple]:
+    """dF/dy columns, and one residual row per state that is the derivative of another state.
+
+    When der(der(x)) appears and neither derivative is a dummy, x and der(x) are both states:
+    the symbol der(x) is y'_x (the equations read it there) and also a component y_j of its
+    own, whose derivative is der(der(x)). Nothing else ties y_j to y'_x, so F would have one
+    row fewer than y has components (a structurally singular Newton matrix); the row
+    y'_x - y_j = 0 is that missing equation, the usual reduction to first order.
+    """
+    y_columns, links = {}, []
+    for j, symbol in enumerate(layout.y):
+        if symbol not in layout.derivative_index:
+            y_columns[symbol] = j
+            continue
+        as_state = se.Symbol(f"{symbol.name}#y")  # y_j; the symbol der(x) itself means y'_x
+        names[as_state.name] = f"y[{j}]"
+        y_columns[as_state] = j
+        links.append(symbol - as_state)
+    return y_columns, tuple(links)
 
 
 def generate(structured: StructuredDAE) -> CompiledModel:
@@ -95,7 +121,7 @@ def generate(structured: StructuredDAE) -> CompiledModel:
                                       if v.variability != Variability.DISCRETE})
     offset = len(plan.params)
     printer = Printer(plan.code, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
-    residuals = [eq.residual for eq in structured.equations]
+    residuals = [eq.residual for eq in structured.equations] + list(plan.links)
     try:
         parts = [
             PRELUDE + "import json\n",
@@ -280,8 +306,7 @@ def _jacobian_entries(residuals, rows_of, column):
 
 
 def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_offset: int = 0) -> str:
-    y_index = {s: i for i, s in enumerate(plan.y)}
-    ry, cy, ey = _jacobian_entries(residuals, lambda i: i + row_offset, y_index.get)
+    ry, cy, ey = _jacobian_entries(residuals, lambda i: i + row_offset, plan.y_columns.get)
     rp, cp, ep = _jacobian_entries(residuals, lambda i: i + row_offset, plan.yp_of.get)
     table = IndexTable(f"_{name.upper()}_IX")
     body = _vector_body(ey + ep, "_v", printer, table)
@@ -345,7 +370,7 @@ def _simplified_functions(structured: StructuredDAE, plan: _Plan, printer: Print
     group of equations without homotopy shares the actual functions; so a model without
     homotopy pays one scan of its residuals for this.
     """
-    residuals = [eq.residual for eq in structured.equations]
+    residuals = [eq.residual for eq in structured.equations] + list(plan.links)
     init = [eq.residual for eq in structured.init.equations]
     has_main, has_init = (any(symbolic.has_homotopy(r) for r in group) for group in (residuals, init))
     if not (has_main or has_init):
