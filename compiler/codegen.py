@@ -68,6 +68,10 @@ class _Plan:
     """FlatVariables in p order (parameters and constants in dependency order, then discrete)."""
     inputs: list
     names: dict[str, str]
+    y_columns: dict = field(default_factory=dict)
+    """Symbol -> column of dF/dy (`_state_links`: not the symbol of a state that is also a y')."""
+    links: tuple = ()
+    """Residual rows appended to F: y'_x - y_{der(x)} for each state der(x) (`_state_links`)."""
 
     def code(self, name: str) -> str:
         if name in self.names:
@@ -89,7 +93,29 @@ def _plan(structured: StructuredDAE) -> _Plan:
     names.update({s.name: f"yp[{i}]" for s, i in layout.derivative_index.items()})
     names.update({v.name: f"p[{k}]" for k, v in enumerate(params)})
     names.update({v.name: f"u[{k}]" for k, v in enumerate(inputs)})
-    return _Plan(list(layout.y), dict(layout.derivative_index), params, inputs, names)
+    y_columns, links = _state_links(layout, names)
+    return _Plan(list(layout.y), dict(layout.derivative_index), params, inputs, names, y_columns, links)
+
+
+def _state_links(layout, names: dict[str, str]) -> tuple[dict, tuple]:
+    """dF/dy columns, and one residual row per state that is the derivative of another state.
+
+    When der(der(x)) appears and neither derivative is a dummy, x and der(x) are both states:
+    the symbol der(x) is y'_x (the equations read it there) and also a component y_j of its
+    own, whose derivative is der(der(x)). Nothing else ties y_j to y'_x, so F would have one
+    row fewer than y has components (a structurally singular Newton matrix); the row
+    y'_x - y_j = 0 is that missing equation, the usual reduction to first order.
+    """
+    y_columns, links = {}, []
+    for j, symbol in enumerate(layout.y):
+        if symbol not in layout.derivative_index:
+            y_columns[symbol] = j
+            continue
+        as_state = se.Symbol(f"{symbol.name}#y")  # y_j; the symbol der(x) itself means y'_x
+        names[as_state.name] = f"y[{j}]"
+        y_columns[as_state] = j
+        links.append(symbol - as_state)
+    return y_columns, tuple(links)
 
 
 def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
@@ -108,7 +134,7 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
                          relation_descriptions(full, solved) if solved else None)
     offset = len(plan.params)
     printer = Printer(plan.code, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
-    residuals = [eq.residual for eq in structured.equations]
+    residuals = [eq.residual for eq in structured.equations] + list(plan.links)
     try:
         parts = [
             PRELUDE + "import json\n",
@@ -116,6 +142,7 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
             _jacobian_function("jacobian", residuals, plan, printer),
             _outputs_function(structured, plan, printer),
             _init_functions(structured, plan, printer),
+            _simplified_functions(structured, plan, printer),
             _start_function(structured, plan, printer),
             _refine_function(structured, plan, printer),
             _param_update_function(plan, printer),
@@ -303,8 +330,7 @@ def _jacobian_entries(residuals, rows_of, column):
 
 
 def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_offset: int = 0) -> str:
-    y_index = {s: i for i, s in enumerate(plan.y)}
-    ry, cy, ey = _jacobian_entries(residuals, lambda i: i + row_offset, y_index.get)
+    ry, cy, ey = _jacobian_entries(residuals, lambda i: i + row_offset, plan.y_columns.get)
     rp, cp, ep = _jacobian_entries(residuals, lambda i: i + row_offset, plan.yp_of.get)
     table = IndexTable(f"_{name.upper()}_IX")
     body = _vector_body(ey + ep, "_v", printer, table)
@@ -362,6 +388,37 @@ def _init_functions(structured: StructuredDAE, plan: _Plan, printer: Printer) ->
         return "init_residual = None\ninit_jacobian = None\nINIT_JACOBIAN_Y_PATTERN = INIT_JACOBIAN_YP_PATTERN = None"
     return _function("init_residual", residuals, printer) + "\n\n\n" + \
         _jacobian_function("init_jacobian", residuals, plan, printer)
+
+
+def _simplified_functions(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
+    """`simplified_residual`/`simplified_jacobian` and `simplified_init_*`: F and the initial
+    equations with every `homotopy(actual, simplified)` replaced by `simplified`, same layout.
+
+    Consistent initialization starts its continuation s*F_actual + (1 - s)*F_simplified
+    from the solution of these (Modelica §3.7.4.4). Without homotopy they are None, and a
+    group of equations without homotopy shares the actual functions; so a model without
+    homotopy pays one scan of its residuals for this.
+    """
+    residuals = [eq.residual for eq in structured.equations] + list(plan.links)
+    init = [eq.residual for eq in structured.init.equations]
+    has_main, has_init = (any(symbolic.has_homotopy(r) for r in group) for group in (residuals, init))
+    if not (has_main or has_init):
+        return "simplified_residual = simplified_jacobian = None"
+    return "\n\n\n".join([_simplified_group("", residuals, has_main, plan, printer),
+                           _simplified_group("init_", init, has_init, plan, printer)])
+
+
+def _simplified_group(prefix: str, residuals, has_homotopy: bool, plan: _Plan, printer: Printer) -> str:
+    """`simplified_{prefix}residual` and `..._jacobian` with their patterns (aliases of the actual
+    ones when `residuals` have no homotopy)."""
+    name, upper = f"simplified_{prefix}", f"{prefix.upper()}JACOBIAN"
+    if not has_homotopy:
+        return (f"{name}residual, {name}jacobian = {prefix}residual, {prefix}jacobian\n"
+                f"SIMPLIFIED_{upper}_Y_PATTERN = {upper}_Y_PATTERN\n"
+                f"SIMPLIFIED_{upper}_YP_PATTERN = {upper}_YP_PATTERN")
+    simplified = [symbolic.homotopy_simplified(r) for r in residuals]
+    return _function(f"{name}residual", simplified, printer) + "\n\n\n" + \
+        _jacobian_function(f"{name}jacobian", simplified, plan, printer)
 
 
 def _start_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
@@ -453,6 +510,8 @@ def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int) -> str:
 MAKE_SYSTEM = '''\
 def make_system(source=""):
     """The DAESystem of this model."""
+    from dataclasses import replace
+
     try:
         from mphlang.runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern
     except ImportError:  # a standalone copy written by `mph compile`
@@ -468,7 +527,7 @@ def make_system(source=""):
     p = param_update(np.array(meta["p"], dtype=float))
     n_init = 0 if init_residual is None else len(init_residual(
         0.0, np.zeros(n), np.zeros(n), p, np.array(meta["input_defaults"], dtype=float)))
-    return DAESystem(
+    system = DAESystem(
         names=list(meta["names"]), differential=np.array(meta["differential"], dtype=bool),
         residual=residual, jacobian=jacobian,
         jac_y_pattern=pattern(JACOBIAN_Y_PATTERN, n), jac_yp_pattern=pattern(JACOBIAN_YP_PATTERN, n),
@@ -490,5 +549,14 @@ def make_system(source=""):
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),
         relations=tuple(meta["relations"]), relation_values=relation_values,
     )
+    if simplified_residual is not None:  # the model has homotopy(): its simplified system, same layout
+        system.simplified = replace(
+            system, residual=simplified_residual, jacobian=simplified_jacobian,
+            jac_y_pattern=pattern(SIMPLIFIED_JACOBIAN_Y_PATTERN, n),
+            jac_yp_pattern=pattern(SIMPLIFIED_JACOBIAN_YP_PATTERN, n),
+            init_residual=simplified_init_residual, init_jacobian=simplified_init_jacobian,
+            init_y_pattern=None if init_residual is None else pattern(SIMPLIFIED_INIT_JACOBIAN_Y_PATTERN, n_init),
+            init_yp_pattern=None if init_residual is None else pattern(SIMPLIFIED_INIT_JACOBIAN_YP_PATTERN, n_init))
+    return system
 '''
 """Appended to every generated module: builds the DAESystem from the functions above."""
