@@ -42,21 +42,29 @@ def _second_order():
     return generate(analyze(flatten(parse(SECOND_ORDER, "SecondOrder.mph"), "SecondOrder")))
 
 
+def _point(system):
+    """y, y' by name: x = 0.3, der(x) = -0.7 (as y), v = 0.2 (when v is still an unknown); x' = 0.5, der(x)' = 1.1."""
+    y_of = {"x": 0.3, "der(x)": -0.7, "v": 0.2}
+    yp_of = {"x": 0.5, "der(x)": 1.1}
+    return (np.array([y_of[n] for n in system.names]), np.array([yp_of.get(n, 0.0) for n in system.names]))
+
+
 def test_derivative_state_gets_its_own_row():
     compiled = _second_order()
     system = compiled.system
     assert [s.name for s in compiled.structured.layout.y] == ["x", "der(x)", "v"]  # both x and der(x) states
-    y, yp = np.array([0.3, -0.7, 0.2]), np.array([0.5, 1.1, 0.0])
+    assert list(system.names[:2]) == ["x", "der(x)"]  # v = der(x) may be computed in closed form
+    y, yp = _point(system)
     residual = system.residual(0.0, y, yp, system.p, np.zeros(0))
     assert residual.shape == (system.n,)
-    # v = der(x), der(der(x)) = -x, and the link der(x) [as y'_x] = der(x) [as y]
-    np.testing.assert_allclose(sorted(np.abs(residual)), sorted([abs(0.2 - 0.5), abs(1.1 + 0.3), abs(0.5 + 0.7)]),
-                               rtol=1e-14)
+    # der(der(x)) = -x, the link der(x) [as y'_x] = der(x) [as y], and v = der(x) if v is in y
+    expected = [abs(1.1 + 0.3), abs(0.5 + 0.7)] + ([abs(0.2 - 0.5)] if "v" in system.names else [])
+    np.testing.assert_allclose(sorted(np.abs(residual)), sorted(expected), rtol=1e-14)
 
 
 def test_jacobians_of_the_link_equal_finite_differences():
     system = _second_order().system
-    y, yp, p, u = np.array([0.3, -0.7, 0.2]), np.array([0.5, 1.1, 0.0]), system.p, np.zeros(0)
+    (y, yp), p, u = _point(system), system.p, np.zeros(0)
     jy, jyp = (m.toarray() for m in system.jac_matrices(0.0, y, yp, p, u))
     for j in range(system.n):
         e = np.zeros(system.n)
