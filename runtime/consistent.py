@@ -11,10 +11,10 @@ At each output time the differential components x are held and
 
     F(t, x, z, x', p, u) = 0
 
-is solved for (x', z) by simplified Newton (the matrix [dF/dx' | dF/dz],
-nonsingular for an index-1 system, factored once per point): the
-interpolated values are close, so few iterations are needed (one, exactly,
-when F is linear in them, as for M(x) x' = f(x), plus one to confirm). Where Newton fails, the interpolated values stay.
+is solved for (x', z) by simplified Newton with the matrix [dF/dx' | dF/dz]
+(nonsingular for an index-1 system): the interpolated values are close, so
+few iterations are needed (one, exactly, when F is linear in them, as for
+M(x) x' = f(x), plus one to confirm). Where Newton fails, the interpolated values stay.
 """
 
 from __future__ import annotations
@@ -51,39 +51,71 @@ class _Columns:
         return sparse_solve, sparse_lu(matrix)
 
 
-def make_consistent(system: DAESystem, t: float, y: np.ndarray, yp: np.ndarray, p: np.ndarray, u: np.ndarray,
-                    columns: _Columns | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(y, y') at one time with the differential y held and F = 0 solved for the rest (see module
-    docstring); the inputs unchanged where Newton does not converge."""
-    columns = columns or _Columns(system)
-    differential = columns.differential
-    y_new, yp_new = np.array(y, float), np.array(yp, float)
-    try:
-        solve, lu = columns.factor(*system.jacobian(t, y_new, yp_new, p, u))  # simplified Newton: kept
-        for _ in range(MAX_ITERATIONS):
-            residual = np.asarray(system.residual(t, y_new, yp_new, p, u), float)
-            if not np.all(np.isfinite(residual)):
-                return y, yp
-            step = solve(lu, -residual)
-            yp_new[differential] += step[differential]
-            y_new[~differential] += step[~differential]
-            current = np.where(differential, yp_new, y_new)
-            if np.sqrt(np.mean((step / (1.0 + np.abs(current))) ** 2)) < TOLERANCE:
-                return y_new, yp_new
-    except (SingularMatrixError, ArithmeticError, ValueError):
-        return y, yp
-    residual = np.asarray(system.residual(t, y_new, yp_new, p, u), float)
-    return (y_new, yp_new) if np.all(np.isfinite(residual)) else (y, yp)
+class Consistency:
+    """Consistent output points of one system (module docstring), keeping the factored matrix.
 
+    Output times are close together, so the matrix of the previous point serves the next
+    (simplified Newton); it is refactored when Newton contracts slowly or fails. For the
+    common F linear in (x', z) with a constant matrix (a constant mass matrix), one
+    factorization serves the whole run.
+    """
 
-def consistent_columns(system: DAESystem, t: np.ndarray, y: np.ndarray, yp: np.ndarray, p_columns: np.ndarray,
-                       u) -> tuple[np.ndarray, np.ndarray]:
-    """`make_consistent` at every output time (columns of y, y', p; `u` a function of t)."""
-    if system.n == 0:
+    def __init__(self, system: DAESystem):
+        self.system = system
+        self.columns = _Columns(system) if system.n else None
+        self.lu = None
+
+    def point(self, t: float, y: np.ndarray, yp: np.ndarray, p: np.ndarray, u: np.ndarray):
+        """(y, y') at t with F = 0 solved for y' and the algebraic unknowns; unchanged on failure."""
+        if self.columns is None:
+            return y, yp
+        for fresh in (False, True):
+            if fresh or self.lu is None:
+                if not self._factor(t, y, yp, p, u):
+                    return y, yp
+            solved = self._iterate(t, y, yp, p, u)
+            if solved is not None:
+                return solved
+            if fresh or self.lu is None:
+                break
         return y, yp
-    columns = _Columns(system)
-    y, yp = np.array(y, float), np.array(yp, float)
-    for j in range(y.shape[1]):
-        y[:, j], yp[:, j] = make_consistent(system, float(t[j]), y[:, j], yp[:, j], p_columns[:, j], u(t[j]),
-                                            columns)
-    return y, yp
+
+    def _factor(self, t, y, yp, p, u) -> bool:
+        try:
+            self.lu = self.columns.factor(*self.system.jacobian(t, y, yp, p, u))
+        except (SingularMatrixError, ArithmeticError, ValueError):
+            self.lu = None
+        return self.lu is not None
+
+    def _iterate(self, t, y, yp, p, u):
+        """Simplified Newton with the kept factorization; None if it does not converge."""
+        differential = self.columns.differential
+        solve, lu = self.lu
+        y_new, yp_new = np.array(y, float), np.array(yp, float)
+        previous = np.inf
+        try:
+            for _ in range(MAX_ITERATIONS):
+                residual = np.asarray(self.system.residual(t, y_new, yp_new, p, u), float)
+                step = solve(lu, -residual)
+                if not np.all(np.isfinite(step)):
+                    return None
+                yp_new[differential] += step[differential]
+                y_new[~differential] += step[~differential]
+                size = np.sqrt(np.mean((step / (1.0 + np.abs(np.where(differential, yp_new, y_new)))) ** 2))
+                if size < TOLERANCE:
+                    return y_new, yp_new
+                if size > 0.5 * previous:  # slow contraction: the kept matrix is stale
+                    return None
+                previous = size
+        except (ArithmeticError, ValueError):
+            return None
+        return None
+
+    def columns_at(self, t: np.ndarray, y: np.ndarray, yp: np.ndarray, p: np.ndarray, u):
+        """`point` at every output time (columns of y and y'; one p; `u` a function of t)."""
+        if self.columns is None:
+            return y, yp
+        y, yp = np.array(y, float), np.array(yp, float)
+        for j in range(y.shape[1]):
+            y[:, j], yp[:, j] = self.point(float(t[j]), y[:, j], yp[:, j], p, u(t[j]))
+        return y, yp

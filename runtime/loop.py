@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from .base import EVENT_TOL, locate_events
-from .consistent import consistent_columns
+from .consistent import Consistency
 from .events import EventError, EventHandler
 from .initialization import InitializationError
 from .stateselect import SWITCH_RATIO, LayoutMap, selection_quality, switch_system
@@ -43,6 +43,7 @@ class Run:
         self.t1, self.p, self.u = t1, np.array(p, float), u
         self.recorder = recorder
         self.to_original: LayoutMap | None = None
+        self.consistency: dict[int, Consistency] = {}
         self.events: list[tuple[float, str]] = []
         self.totals: dict[str, int] = {}
         self.time_event: tuple[float, str] | None = None
@@ -228,12 +229,12 @@ class Run:
         return [], t_new, None
 
     def _record(self, dense, t_end: float) -> None:
-        system, p, convert = self.system, self.p, self.to_original
+        p, convert = self.p, self.to_original
+        consistency = self._consistency()
 
         def consistent(ts):  # y' and algebraics solved at the output times, in the system that stepped
             ts = np.atleast_1d(ts)
-            y, yp = dense(ts)
-            return consistent_columns(system, ts, y, yp, np.repeat(p[:, None], len(ts), axis=1), self.u)
+            return consistency.columns_at(ts, *dense(ts), p, self.u)
 
         if convert is None:
             self.recorder.record_step(consistent, t_end, p)
@@ -241,6 +242,13 @@ class Run:
             def mapped(ts):
                 return convert.apply(*consistent(ts), ts, p, self.u)
             self.recorder.record_step(mapped, t_end, p)
+
+    def _consistency(self) -> Consistency:
+        """The output-point solver of the current system (one per system: it keeps its LU)."""
+        key = id(self.system)
+        if key not in self.consistency:
+            self.consistency[key] = Consistency(self.system)
+        return self.consistency[key]
 
     def _event(self, t, y, yp, cause: str):
         start = time.perf_counter()
