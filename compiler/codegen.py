@@ -187,8 +187,9 @@ def _monitored(structured: StructuredDAE) -> tuple[set, set]:
     """Rows and candidate symbols of the state-selection groups watched at run time."""
     context = structured.selection_context
     rows, symbols = set(), set()
+    unknown = _unknown_symbols(context)
     for group in structured.state_groups if context is not None else ():
-        if not _constant_block(structured, group, context):
+        if not _constant_block(structured, group, context, unknown):
             rows.update(group.eqs)
             symbols.update(context.space.symbols[v] for v in group.candidates)
     return rows, symbols
@@ -203,8 +204,9 @@ def _state_groups(structured: StructuredDAE) -> list[dict]:
     y_index = {s.name: i for i, s in enumerate(layout.y)}
     yp_index = {s.name: i for s, i in layout.derivative_index.items()}
     groups = []
+    unknown = _unknown_symbols(context)
     for group in structured.state_groups:  # every level: a position-level choice can go singular too
-        if _constant_block(structured, group, context):
+        if _constant_block(structured, group, context, unknown):
             continue  # a linear constraint (s_rel = s_b - s_a) never makes its choice singular
         names = [context.space.symbols[v].name for v in group.candidates]
         columns = [["yp", yp_index[n]] if n in yp_index else ["y", y_index[n]] for n in names]
@@ -213,9 +215,13 @@ def _state_groups(structured: StructuredDAE) -> list[dict]:
     return groups
 
 
-def _constant_block(structured: StructuredDAE, group, context) -> bool:
+def _unknown_symbols(context) -> set:
+    """The unknowns of the structure stage and time: what a constant block must not depend on."""
+    return set(context.space.symbols) | {symbolic.TIME} if context is not None else set()
+
+
+def _constant_block(structured: StructuredDAE, group, context, unknown: set) -> bool:
     """Whether d(group equations)/d(candidates) depends on parameters only (so it cannot degrade)."""
-    unknown = set(context.space.symbols) | {symbolic.TIME}
     for row in group.eqs:
         residual = structured.equations[row].residual
         for v in group.candidates:

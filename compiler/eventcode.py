@@ -176,7 +176,7 @@ def _target(action, plan, y_index, states, structured) -> str:
 
 def _asserts(structured, printer, function_source) -> str:
     asserts = structured.flat.asserts
-    mapping = alias_mapping(structured)
+    mapping = alias_mapping(structured) if asserts else {}
     values = [se.Piecewise((1.0, substitute(a.condition, mapping)), (-1.0, True)) for a in asserts]
     info = [[a.message, str(a.span) if a.span else ""] for a in asserts]
     return function_source("assert_values", values, printer) + f"\n\n\nASSERT_INFO = {info!r}"

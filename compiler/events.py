@@ -113,7 +113,7 @@ def plan_events(structured, known: set, descriptions: dict | None = None) -> Eve
     sources += [(eq.residual, _where(eq.span)) for eq in structured.equations]
     n_equations = len(sources)
     branches = []
-    mapping = alias_mapping(structured)
+    mapping = alias_mapping(structured) if structured.flat.whens else {}
     for clause, when in enumerate(structured.flat.whens):
         for condition, actions in when.branches:
             condition = substitute(condition, mapping)
