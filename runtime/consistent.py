@@ -25,9 +25,11 @@ import scipy.sparse as sp
 from .common import SingularMatrixError, dense_lu, dense_solve, sparse_lu, sparse_solve, DENSE_LIMIT
 from .system import DAESystem
 
-MAX_ITERATIONS = 4
+MAX_ITERATIONS = 5
 TOLERANCE = 1e-10
-"""Stop when the Newton update is below this, relative to 1 + |value| (weighted RMS)."""
+"""Converged when every Newton update is below this times |value| + atol."""
+NOISE_FLOOR = 1e-6
+"""An update that stops shrinking but is below this times |value| + atol is round-off: accepted."""
 
 
 class _Columns:
@@ -60,9 +62,10 @@ class Consistency:
     factorization serves the whole run.
     """
 
-    def __init__(self, system: DAESystem):
+    def __init__(self, system: DAESystem, atol=1e-8):
         self.system = system
         self.columns = _Columns(system) if system.n else None
+        self.atol = np.broadcast_to(np.asarray(atol, float), (system.n,))
         self.lu = None
 
     def point(self, t: float, y: np.ndarray, yp: np.ndarray, p: np.ndarray, u: np.ndarray):
@@ -101,11 +104,11 @@ class Consistency:
                     return None
                 yp_new[differential] += step[differential]
                 y_new[~differential] += step[~differential]
-                size = np.sqrt(np.mean((step / (1.0 + np.abs(np.where(differential, yp_new, y_new)))) ** 2))
+                size = float(np.max(np.abs(step) / (np.abs(np.where(differential, yp_new, y_new)) + self.atol)))
                 if size < TOLERANCE:
                     return y_new, yp_new
-                if size > 0.5 * previous:  # slow contraction: the kept matrix is stale
-                    return None
+                if size > 0.5 * previous:  # no longer shrinking: round-off, or a stale matrix
+                    return (y_new, yp_new) if size < NOISE_FLOOR else None
                 previous = size
         except (ArithmeticError, ValueError):
             return None

@@ -247,7 +247,7 @@ class Run:
         """The output-point solver of the current system (one per system: it keeps its LU)."""
         key = id(self.system)
         if key not in self.consistency:
-            self.consistency[key] = Consistency(self.system)
+            self.consistency[key] = Consistency(self.system, self.solver.atol)
         return self.consistency[key]
 
     def _event(self, t, y, yp, cause: str):
