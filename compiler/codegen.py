@@ -126,7 +126,7 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
     """
     full = structured
     if explicit:
-        structured = eliminate_explicit(structured, *_monitored(structured))
+        structured = solver_system(structured)
     plan = _plan(structured)
     solved = {s.symbol: s.value for s in structured.explicit}
     events = plan_events(structured, {symbolic.var(v.name) for v in plan.params
@@ -181,6 +181,12 @@ def reselector(get_structured):
             systems[key] = generate(candidate).system
         return systems[key]
     return switch
+
+
+def solver_system(structured: StructuredDAE) -> StructuredDAE:
+    """`structured` without its closed-form algebraics (`eliminate_explicit`), keeping the rows and
+    candidates of the state-selection groups the runtime monitors: the system the code computes."""
+    return eliminate_explicit(structured, *_monitored(structured))
 
 
 def _monitored(structured: StructuredDAE) -> tuple[set, set]:

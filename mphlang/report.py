@@ -9,7 +9,10 @@ from .compiler.flat import Variability
 
 def check_report(flat, structured) -> dict:
     """The facts `mph check --format json` prints (schema in the README)."""
+    from .compiler.codegen import solver_system
+
     layout = structured.layout
+    closed_form = [s.symbol.name for s in solver_system(structured).explicit]
     unknowns = [v for v in flat.unknowns() if v.variability == Variability.CONTINUOUS]
     blocks = structured.blocks
     return {
@@ -22,6 +25,7 @@ def check_report(flat, structured) -> dict:
         "index": structured.index,
         "states": [s.name for s in layout.states],
         "algebraics": [s.name for s in layout.algebraics],
+        "closed_form": closed_form,
         "differentiated": [
             {"equation": d.equation.text or str(d.equation.residual), "times": d.times,
              "origin": d.equation.origin.describe(),
@@ -68,7 +72,8 @@ def format_report(report: dict) -> str:
         f"{report['parameters']} parameters ({report['aliases_eliminated']} aliases eliminated)",
         f"DAE index before reduction: {report['index']}",
         f"states ({len(report['states'])}): {_names(report['states'])}",
-        f"algebraic variables: {len(report['algebraics'])}",
+        f"algebraic variables: {len(report['algebraics'])} ({len(report['closed_form'])} solved in closed form, "
+        f"{len(report['algebraics']) - len(report['closed_form'])} left to the solver)",
     ]
     if report["inputs"]:
         lines.append(f"inputs: {_names(report['inputs'])}")

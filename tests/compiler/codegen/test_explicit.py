@@ -66,3 +66,9 @@ def test_mass_chain_has_two_unknowns_per_mass():
     r = model.simulate(stop=20)
     # every spring carries F = 10 N at rest; link[i].f is a closed-form output
     np.testing.assert_allclose([r.final(f"link[{i}].f") for i in range(1, 11)], 10.0, rtol=1e-3)
+
+
+def test_check_report_names_the_closed_form_variables():
+    report = _load("Chain").check()
+    assert sorted(report["closed_form"]) == ["a", "b", "c"]
+    assert "3 solved in closed form, 0 left to the solver" in str(report)
