@@ -69,6 +69,7 @@ def test_mass_chain_has_two_unknowns_per_mass():
 
 
 def test_check_report_names_the_closed_form_variables():
-    report = _load("Chain").check()
-    assert sorted(report["closed_form"]) == ["a", "b", "c"]
-    assert "3 solved in closed form, 0 left to the solver" in str(report)
+    report = _load("Chain").check()  # c = b / 1 is an alias of b
+    assert report["aliases_eliminated"] == 1
+    assert sorted(report["closed_form"]) == ["a", "b"] == sorted(report["algebraics"])
+    assert "2 solved in closed form, 0 left to the solver" in str(report)
