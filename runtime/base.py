@@ -7,8 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from .common import EPS, NewtonMatrix, SingularMatrixError, dense_lu, dense_solve, error_scale
-from .common import sparse_lu, sparse_solve
+from .common import EPS, NewtonMatrix, SingularMatrixError, error_scale
 from .system import DAESystem
 
 RECOVERABLE = (ArithmeticError, ValueError)  # errors inside F that count as a failed iteration, not a crash
@@ -34,8 +33,8 @@ class DaeSolver:
     3. `_dense_output_impl()` returns a `DenseOutput` valid on [t_old, t] of the last step.
     4. F is evaluated only through `self.fun` (counts `nfev`), the Jacobians only through
        `self.update_jacobian` (counts `njev`), and Newton matrices are factorized only through
-       `self.factor(c)` (counts `nlu`), which uses `self.lu` / `self.solve_lu`: dense LAPACK
-       for n <= DENSE_LIMIT, SuperLU above, chosen once here.
+       `self.factor(c)` (counts `nlu`), solved with `self.solve_lu(lu, b)`: both go to
+       `self.newton` (dense LAPACK for n <= DENSE_LIMIT, SuperLU in a fixed ordering above).
     5. Steps never pass `t_bound`: use `self.clip_step(h)` before every attempt.
     6. Numerical failure is never an exception: an `ArithmeticError`/`ValueError` raised in F,
        a non-finite residual or a singular matrix make the Newton iteration fail, and the
@@ -81,10 +80,7 @@ class DaeSolver:
         self.last_error: str = ""
         self.error_mask = error_mask(system.differential, algebraic_error_test)
         self.newton = NewtonMatrix(system.jac_y_pattern, system.jac_yp_pattern, self.n)
-        if self.newton.dense:
-            self.lu, self.solve_lu = dense_lu, dense_solve
-        else:
-            self.lu, self.solve_lu = sparse_lu, sparse_solve
+        self.solve_lu = self.newton.solve
 
     # ---- evaluations with counters -------------------------------------------------------------
     def fun(self, t: float, y: np.ndarray, yp: np.ndarray) -> np.ndarray | None:
@@ -115,7 +111,7 @@ class DaeSolver:
         """LU of dF/dy + c dF/dy', or None if singular (the message goes to `last_error`)."""
         self.nlu += 1
         try:
-            return self.lu(self.newton.matrix(c))
+            return self.newton.factor(c)
         except SingularMatrixError as exc:
             self.last_error = f"{exc} (c = {c:.4g}) at t={self.t:.6g}"
             return None

@@ -195,8 +195,7 @@ class Radau(DaeSolver):
         """
         if self.dense is None:
             return np.outer(h * C, self.yp)
-        y_ext, _ = self.dense(self.t + h * C)
-        return (y_ext - self.y[:, None]).T
+        return self.dense.increments(self.t + h * C, self.y)
 
     def _step_impl(self) -> tuple[bool, str | None]:
         if not self.have_jac and not self._fresh_jacobian():
@@ -273,10 +272,21 @@ class RadauDenseOutput(DenseOutput):
         self.Q = Q  # shape (3, n): coefficients of s, s^2, s^3
 
     def _call_impl(self, t: np.ndarray):
+        # (m x 3) powers of s times the (3 x n) coefficients: one small matmul each for y and y';
+        # broadcasting (n, 1) against (m,) instead runs numpy's inner loop over m = 1..3 only
         s = (np.atleast_1d(t) - self.t_old) / self.h
-        q1, q2, q3 = self.Q[0][:, None], self.Q[1][:, None], self.Q[2][:, None]
-        y = self.y_old[:, None] + s * (q1 + s * (q2 + s * q3))  # Horner
-        yp = (q1 + s * (2 * q2 + 3 * s * q3)) / self.h
+        y = (self.y_old + _powers(s) @ self.Q).T
+        yp = ((np.column_stack([np.ones_like(s), 2 * s, 3 * s * s]) / self.h) @ self.Q).T
         if t.ndim == 0:
             return y[:, 0], yp[:, 0]
         return y, yp
+
+    def increments(self, t: np.ndarray, y_ref: np.ndarray) -> np.ndarray:
+        """y(t_i) - y_ref for the times t_i, shape (len(t), n): the stage increments of a next step."""
+        s = (np.asarray(t, float) - self.t_old) / self.h
+        return _powers(s) @ self.Q + (self.y_old - y_ref)
+
+
+def _powers(s: np.ndarray) -> np.ndarray:
+    """The rows (s, s^2, s^3) for the times s, shape (len(s), 3)."""
+    return np.column_stack([s, s * s, s * s * s])
