@@ -82,6 +82,23 @@ def sparse_solve(lu, b: np.ndarray) -> np.ndarray:
     return lu.solve(b)
 
 
+TINY = 1e-290  # magnitudes below this are flushed to 0 in Newton corrections (see `flush_subnormal`)
+
+
+def flush_subnormal(x: np.ndarray) -> np.ndarray:
+    """x with the components of magnitude below TINY set to 0 (in place; real and imaginary parts apart).
+
+    Far down a chain the solution of a step is exponentially small (a wave that has not
+    arrived: 1e-310 at the 900th of 1000 masses); subnormal numbers make every numpy
+    operation on the vectors that hold them 30-60x slower, and a 2000-unknown Newton solve
+    with a few hundred of them cost as much as the factorization. 1e-290 is far below any
+    error weight, so the flush changes no accepted result.
+    """
+    for part in ((x.real, x.imag) if x.dtype.kind == "c" else (x,)):
+        part[np.abs(part) < TINY] = 0.0
+    return x
+
+
 class NewtonMatrix:
     """Assembles and factorizes dF/dy + c*dF/dy' for any scalar c (real or complex) in one fixed pattern.
 
@@ -146,10 +163,9 @@ class NewtonMatrix:
         return self.ordering.factor(data)
 
     def solve(self, lu, b: np.ndarray) -> np.ndarray:
-        """x with (dF/dy + c dF/dy') x = b, for a factorization from `factor`."""
-        if self.dense:
-            return dense_solve(lu, b)
-        return self.ordering.solve(lu, b)
+        """x with (dF/dy + c dF/dy') x = b, for a factorization from `factor`; subnormal x_i set to 0."""
+        x = dense_solve(lu, b) if self.dense else self.ordering.solve(lu, b)
+        return flush_subnormal(x)
 
     def matvec_yp(self, v: np.ndarray) -> np.ndarray:
         """dF/dy' times v, without forming a matrix."""
