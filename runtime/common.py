@@ -64,10 +64,11 @@ def dense_solve(factorization, b: np.ndarray) -> np.ndarray:
 def sparse_lu(a: sp.csc_matrix):
     """SuperLU factorization of a CSC matrix; raises SingularMatrixError if singular.
 
-    COLAMD ordering with SuperLU's default partial pivoting. (A symmetric minimum-degree
-    ordering on A^T + A gave 10x faster *solves* on a hand-written 2N mass chain, but on the
-    compiled mass chain, n = 13,000, computing that ordering made each factorization 215 ms
-    against 6 ms with COLAMD, and factorizations dominate the run.)
+    COLAMD ordering with SuperLU's default partial pivoting, computed on every call: for
+    one-off solves (consistent initialization). The solvers' Newton matrices, factorized
+    many times in one pattern, go through `NewtonMatrix.factor` and `SparseOrdering` instead.
+    (Minimum degree on A^T + A of the compiled mass chain, n = 13,000, with its zero
+    diagonal, took 215 ms per factorization against 6 ms with COLAMD.)
     """
     if not np.all(np.isfinite(a.data)):
         raise SingularMatrixError("Newton matrix has non-finite entries")

@@ -116,3 +116,21 @@ def test_sparse_mass_chain_matches_the_exact_solution(overhead, method):
     reference = overhead.reference_positions(n, grid)
     assert result.status == "success"
     assert overhead.relative_error(result.trajectories[:n], reference) < 2e-5
+
+
+def test_subnormal_solution_components_are_flushed_to_zero():
+    # a diagonal system whose exact solution has components of 1e-300 and 1e-310 (subnormal)
+    n = 160
+    diag = np.full(n, 1.0)
+    dfdy = sp.diags(diag).tocoo()
+    dfdyp = sp.diags(np.zeros(n)).tocoo()
+    for dense in (True, False):
+        m = NewtonMatrix(SparsityPattern(dfdy.row, dfdy.col, (n, n)), SparsityPattern(dfdyp.row, dfdyp.col, (n, n)),
+                         n, dense=dense)
+        m.set_values(dfdy.data, dfdyp.data)
+        b = np.ones(n)
+        b[3], b[4], b[5] = 1e-310, -1e-300, 1e-280
+        x = m.solve(m.factor(1.0), b)
+        assert x[3] == 0.0 and x[4] == 0.0 and x[5] == pytest.approx(1e-280) and x[0] == pytest.approx(1.0)
+        xc = m.solve(m.factor(1.0 + 1.0j), b * (1.0 + 1e-305j))  # dF/dy' = 0: the matrix is I
+        assert xc[0] == 1.0 and xc[5] == pytest.approx(1e-280) and xc[3] == 0.0
