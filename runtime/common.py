@@ -198,9 +198,13 @@ class SparseOrdering:
     N = 1000, 135 us against 397 us, with less fill and cheaper factorizations).
     Minimum degree on the unmatched compiled matrix, with its zero diagonal,
     took 0.4 s; after the matching, 8 ms.
-    The permutations are then applied to every matrix by one gather of its data
-    into a CSC structure built once, and SuperLU factorizes in the natural
-    order (adding only its elimination-tree postorder).
+    The candidate's whole pivot sequence (its row pivots as well as its column
+    order) is kept: every later matrix is permuted to put those pivots on the
+    diagonal, by one gather of its data into a CSC structure built once, and
+    SuperLU factorizes it in the natural order, still free to pivot off the
+    diagonal where a pivot fell below the threshold for the new values. Keeping
+    the column order alone let SuperLU choose other row pivots: on the compiled
+    RC ladder, 5.6x the fill and a 10x slower factorization.
     """
 
     def __init__(self, row_new: np.ndarray, col_new: np.ndarray, symmetric: bool, pattern: sp.csc_matrix):
@@ -214,15 +218,13 @@ class SparseOrdering:
         self.indices = new_rows[self.data_order].astype(np.intc)
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(new_cols, minlength=n))]).astype(np.intc)
         self.n = n
-        self.threshold = SYMMETRIC_PIVOT_THRESHOLD if symmetric else 1.0
+        self.threshold = SYMMETRIC_PIVOT_THRESHOLD
 
     @classmethod
     def choose(cls, a: sp.csc_matrix) -> "SparseOrdering":
         """The better of the two candidate orderings for `a` (see the class docstring)."""
         a = sp.csc_matrix(a)
         a.sum_duplicates()
-        n = a.shape[0]
-        identity = np.arange(n)
         candidates = []  # (fill, symmetric, row_new, col_new)
         match = _diagonal_matching(a)
         if match is not None:
@@ -230,12 +232,10 @@ class SparseOrdering:
             matched.sort_indices()
             lu = _superlu_ordered(matched, True)
             if lu is not None:
-                # SuperLU's perm_c maps an old column to its new position: (B Pc)[:, perm_c[j]] = B[:, j]
-                perm = np.asarray(lu.perm_c, np.int64)
-                candidates.append((lu.L.nnz + lu.U.nnz, True, perm[match], perm))
+                candidates.append((lu.L.nnz + lu.U.nnz, True, *_pivot_order(lu, match)))
         lu = _superlu_ordered(a, False)
         if lu is not None:
-            candidates.append((lu.L.nnz + lu.U.nnz, False, identity, np.asarray(lu.perm_c, np.int64)))
+            candidates.append((lu.L.nnz + lu.U.nnz, False, *_pivot_order(lu, None)))
         if not candidates:
             raise SingularMatrixError("Newton matrix is singular")
         best = candidates[0]
@@ -257,6 +257,17 @@ class SparseOrdering:
         rhs = np.empty_like(b)
         rhs[self.row_new] = b
         return lu.solve(rhs)[self.col_new]
+
+
+def _pivot_order(lu, match: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(new row of each row, new column of each column) of a SuperLU factorization: its pivots on the diagonal.
+
+    SuperLU factors Pr A Pc = L U with (Pr A)[perm_r[i]] = A[i] and (A Pc)[:, perm_c[j]] = A[:, j];
+    `match` is a row permutation applied before it (row i of A was row match[i] of its input).
+    """
+    perm_r = np.asarray(lu.perm_r, np.int64)
+    row_new = perm_r if match is None else perm_r[match]
+    return row_new, np.asarray(lu.perm_c, np.int64)
 
 
 def _diagonal_matching(a: sp.csc_matrix) -> np.ndarray | None:
