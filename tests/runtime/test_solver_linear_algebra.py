@@ -134,3 +134,23 @@ def test_subnormal_solution_components_are_flushed_to_zero():
         assert x[3] == 0.0 and x[4] == 0.0 and x[5] == pytest.approx(1e-280) and x[0] == pytest.approx(1.0)
         xc = m.solve(m.factor(1.0 + 1.0j), b * (1.0 + 1e-305j))  # dF/dy' = 0: the matrix is I
         assert xc[0] == 1.0 and xc[5] == pytest.approx(1e-280) and xc[3] == 0.0
+
+
+def test_radau_dense_output_is_its_cubic_and_increments_agree():
+    from mphlang.runtime.radau import RadauDenseOutput
+
+    rng = np.random.default_rng(3)
+    y_old, q = rng.standard_normal(5), rng.standard_normal((3, 5))
+    dense = RadauDenseOutput(1.0, 1.5, y_old, q)
+    times = np.array([1.0, 1.2, 1.5, 1.8])
+    s = (times - 1.0) / 0.5
+    expected_y = y_old[:, None] + np.outer(q[0], s) + np.outer(q[1], s ** 2) + np.outer(q[2], s ** 3)
+    expected_yp = (np.outer(q[0], np.ones_like(s)) + np.outer(2 * q[1], s) + np.outer(3 * q[2], s ** 2)) / 0.5
+    y, yp = dense(times)
+    np.testing.assert_allclose(y, expected_y, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(yp, expected_yp, rtol=1e-13, atol=1e-13)
+    y_mid, yp_mid = dense(1.2)
+    np.testing.assert_allclose(y_mid, expected_y[:, 1], rtol=1e-13)
+    assert y_mid.shape == yp_mid.shape == (5,)
+    y_ref = rng.standard_normal(5)
+    np.testing.assert_allclose(dense.increments(times, y_ref), (expected_y - y_ref[:, None]).T, rtol=1e-12, atol=1e-12)
