@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from .common import EPS, NewtonMatrix, SingularMatrixError, error_scale
+from .common import DENSE_LIMIT, EPS, NewtonMatrix, SingularMatrixError, error_scale
 from .system import DAESystem
 
 RECOVERABLE = (ArithmeticError, ValueError)  # errors inside F that count as a failed iteration, not a crash
@@ -54,6 +54,9 @@ class DaeSolver:
        Newton convergence is always measured on all components.
     """
 
+    sparse_above = DENSE_LIMIT
+    """Size above which a sparse Newton matrix uses SuperLU (`NewtonMatrix`); dense LAPACK below."""
+
     def __init__(self, system: DAESystem, t0: float, y0, yp0, t_bound: float, *, rtol: float = 1e-6,
                  atol=1e-8, p=None, u: Callable | None = None, max_step: float | None = np.inf,
                  first_step: float | None = None, algebraic_error_test: bool = False):
@@ -79,7 +82,8 @@ class DaeSolver:
         self.steps = self.rejected = 0
         self.last_error: str = ""
         self.error_mask = error_mask(system.differential, algebraic_error_test)
-        self.newton = NewtonMatrix(system.jac_y_pattern, system.jac_yp_pattern, self.n)
+        self.newton = NewtonMatrix(system.jac_y_pattern, system.jac_yp_pattern, self.n,
+                                   sparse_above=self.sparse_above)
         self.solve_lu = self.newton.solve
 
     # ---- evaluations with counters -------------------------------------------------------------

@@ -17,6 +17,7 @@ from scipy.sparse.csgraph import maximum_bipartite_matching
 
 EPS = np.finfo(float).eps  # machine epsilon
 DENSE_LIMIT = 150  # systems up to this size use dense LAPACK LU, larger ones SuperLU
+SPARSE_DENSITY = 0.1  # a Newton matrix with at most this fraction of nonzeros counts as sparse
 SPARSE_ORDERING = "COLAMD"  # column ordering; MMD on A^T+A cost 40x more per factorization on compiled models
 
 
@@ -113,9 +114,11 @@ class NewtonMatrix:
     structure with new data.
     """
 
-    def __init__(self, jac_y_pattern, jac_yp_pattern, n: int, dense: bool | None = None):
+    def __init__(self, jac_y_pattern, jac_yp_pattern, n: int, dense: bool | None = None,
+                 sparse_above: int = DENSE_LIMIT):
+        """`dense=None` chooses: LAPACK for n <= DENSE_LIMIT, but SuperLU already above
+        `sparse_above` when at most SPARSE_DENSITY of the matrix can be nonzero."""
         self.n = n
-        self.dense = n <= DENSE_LIMIT if dense is None else dense
         rows = np.concatenate([jac_y_pattern.rows, jac_yp_pattern.rows]).astype(np.int64)
         cols = np.concatenate([jac_y_pattern.cols, jac_yp_pattern.cols]).astype(np.int64)
         keys, inverse = np.unique(cols * max(n, 1) + rows, return_inverse=True)
@@ -126,6 +129,9 @@ class NewtonMatrix:
         self._to_union_y = inverse[:ny]
         self._to_union_yp = inverse[ny:]
         self.nnz = len(keys)
+        if dense is None:
+            dense = n <= DENSE_LIMIT and (n <= sparse_above or self.nnz > SPARSE_DENSITY * n * n)
+        self.dense = dense
         self.dfdy = np.zeros(self.nnz)
         self.dfdyp = np.zeros(self.nnz)
         self._dfdyp_csc = np.zeros((n, n)) if self.dense else sp.csc_matrix((n, n))

@@ -59,6 +59,8 @@ MIN_FACTOR = 0.2  # smallest step-size ratio after a rejection
 MAX_FACTOR = 10.0  # largest step-size ratio
 KEEP_FACTOR = 1.2  # an accepted step keeps h and its LU unless the controller asks for this ratio or more
 SLOW_RATE = 1e-3  # a converged Newton slower than this asks for a fresh Jacobian
+SPARSE_ABOVE = 80  # sparse Newton matrices larger than this use SuperLU: Radau refactorizes often, and
+# in complex arithmetic; on mass chains dense LAPACK LU lost from n ~ 80 (n = 129: 0.22 s against 0.15 s)
 
 
 def _transformation() -> tuple[np.ndarray, np.ndarray, float, complex]:
@@ -90,6 +92,8 @@ def predict_factor(h: float, h_old: float | None, err: float, err_old: float | N
 
 class Radau(DaeSolver):
     """Radau IIA (order 5, stiffly accurate, L-stable) for F(t, y, y') = 0; see the module docstring."""
+
+    sparse_above = SPARSE_ABOVE
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
