@@ -59,6 +59,22 @@ def reference_positions(n: int, grid: np.ndarray) -> np.ndarray:
     return sol.y[:n]
 
 
+REPEAT = 3
+"""Runs of each simulation; the fastest counts (the others absorb load from other processes)."""
+
+
+def timed_best(run):
+    """(seconds of the fastest of REPEAT calls of run(), its result); one call when a run takes over 5 s."""
+    best, result = float("inf"), None
+    for _ in range(REPEAT):
+        start = time.perf_counter()
+        result = run()
+        best = min(best, time.perf_counter() - start)
+        if best > 5.0:
+            break
+    return best, result
+
+
 def relative_error(positions: np.ndarray, reference: np.ndarray) -> float:
     return float(np.max(np.abs(positions - reference)) / np.max(np.abs(reference)))
 
@@ -74,9 +90,8 @@ def ours(n: int, workdir: Path, grid: np.ndarray, reference: np.ndarray) -> dict
     record = {"compile_s": time.perf_counter() - start, "n_system": system.n}
     names = [f"mass[{i + 1}].s" for i in range(n)]
     for solver in ("bdf", "radau"):
-        start = time.perf_counter()
-        result = simulate(system, 0.0, STOP, solver=solver, rtol=RTOL, atol=ATOL, points=POINTS)
-        seconds = time.perf_counter() - start
+        seconds, result = timed_best(lambda solver=solver: simulate(system, 0.0, STOP, solver=solver, rtol=RTOL, atol=ATOL,
+                                                      points=POINTS))
         positions = np.array([result[name] for name in names])
         record[solver] = {"seconds": seconds, "integrate_s": result.timings.get("integrate"),
                           "status": result.status, "stats": dict(result.stats),
@@ -93,10 +108,9 @@ def scipy_runs(n: int, grid: np.ndarray, reference: np.ndarray) -> dict:
     ode = mass_chain(n)
     record = {}
     for method in ("BDF", "Radau"):
-        start = time.perf_counter()
-        sol = solve_ivp(ode.f, (0.0, STOP), ode.y0, method=method, rtol=RTOL, atol=ATOL,
-                        jac_sparsity=ode.sparsity, t_eval=grid)
-        record[method] = {"seconds": time.perf_counter() - start, "nfev": int(sol.nfev), "njev": int(sol.njev),
+        seconds, sol = timed_best(lambda method=method: solve_ivp(ode.f, (0.0, STOP), ode.y0, method=method, rtol=RTOL,
+                                                    atol=ATOL, jac_sparsity=ode.sparsity, t_eval=grid))
+        record[method] = {"seconds": seconds, "nfev": int(sol.nfev), "njev": int(sol.njev),
                           "nlu": int(sol.nlu), "error": relative_error(sol.y[:n], reference)}
     y = np.random.default_rng(0).standard_normal(2 * n)
     record["hand_residual_s"] = best_of(lambda: ode.residual(0.0, y, y))

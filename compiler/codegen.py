@@ -359,12 +359,23 @@ def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_
         *_table_lines(table),
         f"{name.upper()}_Y_PATTERN = {_json_literal([ry, cy])}",
         f"{name.upper()}_YP_PATTERN = {_json_literal([rp, cp])}",
+        f"{name.upper()}_CONSTANT_IN_SOLVED = {_constant_in_solved(cy, ey, cp, ep, plan)}",
         "",
         "",
         f"def {name}(t, y, yp, p, u):",
         unpack,
         *_guarded(body, f"np.full({len(ey)}, nan), np.full({len(ep)}, nan)"),
     ])
+
+
+def _constant_in_solved(cy, ey, cp, ep, plan: _Plan) -> bool:
+    """Whether F is linear in (y' of the states, algebraic y) with a matrix of parameters only:
+    then one Newton step from any point solves F = 0 for them (`runtime.consistent`)."""
+    known = {symbolic.var(v.name) for v in plan.params if v.variability != Variability.DISCRETE}
+    differential = set(plan.yp_of.values())
+    entries = [e for c, e in zip(cy, ey) if c not in differential] + \
+        [e for c, e in zip(cp, ep) if c in differential]
+    return all(e.free_symbols <= known for e in entries)
 
 
 def _json_literal(data) -> str:
@@ -540,6 +551,7 @@ def make_system(source=""):
     n_init = 0 if init_residual is None else len(init_residual(
         0.0, np.zeros(n), np.zeros(n), p, np.array(meta["input_defaults"], dtype=float)))
     system = DAESystem(
+        consistent_linear=JACOBIAN_CONSTANT_IN_SOLVED,
         names=list(meta["names"]), differential=np.array(meta["differential"], dtype=bool),
         residual=residual, jacobian=jacobian,
         jac_y_pattern=pattern(JACOBIAN_Y_PATTERN, n), jac_yp_pattern=pattern(JACOBIAN_YP_PATTERN, n),

@@ -29,8 +29,11 @@ import symengine as se
 
 from .pycode import FUNCTIONS, TRANSPARENT, Printer, UnsupportedExpression
 
-MIN_GROUP = 8
-"""Fewest members a shape needs to be emitted as one numpy statement."""
+MIN_GROUP = 32
+"""Fewest members a shape needs to be emitted as one numpy statement. Measured on the mass chain
+(2026-12-12): a numpy statement costs ~1 us per operation whatever its length, scalar code ~50 ns
+per element and operation, so scalar wins below ~40 elements (N = 10: 4 us scalar against 14 us
+vectorised for the residual, N = 40: equal)."""
 
 NUMPY_FUNCTIONS = {
     "sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "asin": "np.arcsin", "acos": "np.arccos",

@@ -67,11 +67,14 @@ class Consistency:
         self.columns = _Columns(system) if system.n else None
         self.atol = np.broadcast_to(np.asarray(atol, float), (system.n,))
         self.lu = None
+        self.factored_at = None
 
     def point(self, t: float, y: np.ndarray, yp: np.ndarray, p: np.ndarray, u: np.ndarray):
         """(y, y') at t with F = 0 solved for y' and the algebraic unknowns; unchanged on failure."""
         if self.columns is None:
             return y, yp
+        if self.system.consistent_linear:
+            return self._linear_step(t, y, yp, p, u)
         for fresh in (False, True):
             if fresh or self.lu is None:
                 if not self._factor(t, y, yp, p, u):
@@ -82,6 +85,26 @@ class Consistency:
             if fresh or self.lu is None:
                 break
         return y, yp
+
+    def _linear_step(self, t, y, yp, p, u):
+        """One exact Newton step: F is linear in the solved components with a matrix of p only,
+        factored again only when p changes (a discrete variable at an event)."""
+        if self.lu is None or not np.array_equal(p, self.factored_at):
+            if not self._factor(t, y, yp, p, u):
+                return y, yp
+            self.factored_at = np.array(p, float)
+        differential = self.columns.differential
+        solve, lu = self.lu
+        try:
+            step = solve(lu, -np.asarray(self.system.residual(t, y, yp, p, u), float))
+        except (ArithmeticError, ValueError):
+            return y, yp
+        if not np.all(np.isfinite(step)):
+            return y, yp
+        y_new, yp_new = np.array(y, float), np.array(yp, float)
+        yp_new[differential] += step[differential]
+        y_new[~differential] += step[~differential]
+        return y_new, yp_new
 
     def _factor(self, t, y, yp, p, u) -> bool:
         try:

@@ -142,6 +142,9 @@ class DAESystem:
     used in initialization and solver failure messages."""
     init_equation_descriptions: list[str] = field(default_factory=list)
     """Optional: the same for each row of `init_residual`."""
+    consistent_linear: bool = False
+    """F is linear in (y' of the differential components, algebraic y) with a constant matrix
+    (parameters only): one Newton step makes an output point consistent (`runtime.consistent`)."""
     simplified: DAESystem | None = None
     """The same system with every `homotopy(actual, simplified)` replaced by its simplified
     argument (same y, y', p and rows), or None when the model has no homotopy. Consistent

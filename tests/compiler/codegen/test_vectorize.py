@@ -17,7 +17,7 @@ LIBRARY = Path(__file__).resolve().parents[3] / "models" / "mechanical"
 
 WAVES = """
 model Waves "Decoupled nonlinear states: held relations, smooth branches, sin, abs, sqrt"
-  parameter Integer n = 12;
+  parameter Integer n = 40;  // above vectorize.MIN_GROUP
   parameter Real w = 0.7;
   Real x[n](each start = 0.5, each fixed = true);
   Real z[n];
