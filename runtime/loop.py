@@ -25,6 +25,7 @@ import numpy as np
 from .base import EVENT_TOL, locate_events
 from .events import EventError, EventHandler
 from .initialization import InitializationError
+from .projection import AlgebraicProjection
 from .stateselect import SWITCH_RATIO, LayoutMap, selection_quality, switch_system
 from .system import DAESystem
 
@@ -47,7 +48,7 @@ class Run:
         self.time_event: tuple[float, str] | None = None
         self.solver = make_solver(system, t0, y0, yp0, self._bound(t0), self.p)
         self.handler = EventHandler(system, t0, t1, y0, yp0, self.p, u)
-        self.g_old = self._indicators(t0, y0, yp0)
+        self.g_old = self._start_indicators(t0, y0, yp0)
         self.switches = 0
         self.time_events = 0
         self.t_stopped: float | None = None
@@ -77,6 +78,24 @@ class Run:
         if self.system.indicators is None:
             return None
         return np.asarray(self.system.indicators(t, y, yp, self.p, self.u(t)), float)
+
+    def _start_indicators(self, t, y, yp):
+        """The indicators at a (re)start point, an exact zero replaced by the side its relation is on.
+
+        A crossing is a sign change from a nonzero value, so an indicator that starts at exactly
+        0 (`x > 0` with x starting at 0) would never cross: the relation would keep its value
+        from the start however far x moved. At g = 0 a strict relation g < 0 is false and a
+        non-strict one g <= 0 is true, so g takes the tiny positive or negative value that has
+        the relation's value; leaving zero to the other side is then a crossing.
+        """
+        g = self._indicators(t, y, yp)
+        if g is None or np.all(g != 0):
+            return g
+        for k in np.flatnonzero(g == 0):
+            info = self.system.event_indicators[k] if k < len(self.system.event_indicators) else None
+            strict = info is None or not any(op in info.description for op in ("<=", ">="))
+            g[k] = np.finfo(float).tiny if strict else -np.finfo(float).tiny
+        return g
 
     def stats(self) -> dict[str, int]:
         stats = dict(self.totals)
@@ -135,7 +154,7 @@ class Run:
             return "failed", text
         self._record(dense, t_end)
         if crossing is not None:
-            y, yp = dense(t_end)
+            y, yp = self._consistent(dense)(t_end)
             self.switched = crossing[2]
             return self._event(t_end, y, yp, crossing[1])
         if solver.status != "finished" or solver.t >= self.t1:
@@ -177,7 +196,7 @@ class Run:
             return None
         self._accumulate_stats()
         self.solver = self.make_solver(self.system, t, y, yp, bound, self.p)
-        self.g_old = self._indicators(t, y, yp)
+        self.g_old = self._start_indicators(t, y, yp)
         return None
 
     def _accumulate_stats(self) -> None:
@@ -197,9 +216,17 @@ class Run:
             return None
         # values rounded at the size of the largest variable can put g back across zero
         rounding = 8 * np.finfo(float).eps * float(np.max(np.abs(dense(found[0][0])[0]), initial=0.0))
-        t_event, k = _past_zero(g, found[0][0], found[0][1], t_hi, g_hi, rounding)
+        # past zero at the consistent point the event restarts from, not on the interpolant: an
+        # indicator of an interpolated algebraic variable can be on the new side there and back on
+        # the old one once the variable is recomputed, and the relation would keep its old value
+        point = self._consistent(dense)
+
+        def g_consistent(t: float) -> np.ndarray:
+            return self._indicators(t, *point(t))
+
+        t_event, k = _past_zero(g_consistent, found[0][0], found[0][1], t_hi, g_hi, rounding)
         # relations are stored as a < b with g = a - b, so g < 0 after the crossing makes them true
-        side = np.sign(g(t_event)[k])
+        side = np.sign(g_consistent(t_event)[k])
         became = "became true" if side < 0 else "became false"
         info = self.system.event_indicators[k] if k < len(self.system.event_indicators) else None
         if info is None:
@@ -226,15 +253,24 @@ class Run:
             lo, g_lo = hi, g_hi
         return [], t_new, None
 
-    def _record(self, dense, t_end: float) -> None:
-        if self.to_original is None:
-            self.recorder.record_step(dense, t_end, self.p)
-        else:
-            convert = self.to_original
+    def _consistent(self, dense):
+        """t -> (y, y') of the dense output with the algebraic variables solved (`projection`)."""
+        projection = AlgebraicProjection(self.system, self.p, self.u, self.solver.scale)
+        if not projection.needed:
+            return dense
+        return lambda t: projection.point(float(t), *dense(t))
 
-            def mapped(ts):
-                return convert.apply(*dense(ts))
-            self.recorder.record_step(mapped, t_end, self.p)
+    def _record(self, dense, t_end: float) -> None:
+        """Record the output times up to t_end, each made consistent (`projection`)."""
+        projection = AlgebraicProjection(self.system, self.p, self.u, self.solver.scale)
+        convert = self.to_original
+
+        def consistent(ts):
+            y, yp = dense(ts)
+            if projection.needed:
+                y, yp = projection.points(ts, y, yp)
+            return (y, yp) if convert is None else convert.apply(y, yp)
+        self.recorder.record_step(consistent, t_end, self.p)
 
     def _event(self, t, y, yp, cause: str):
         start = time.perf_counter()
@@ -258,7 +294,7 @@ class Run:
         if t >= self.t1:
             self.solver.status = "finished"
             self.time_event = None  # an event at t1 is the last one
-        self.g_old = self._indicators(t, y, yp)
+        self.g_old = self._start_indicators(t, y, yp)
         self._keep_switched()
         self.handler.system = system
         self.handler.observe(t, y, yp, self.p)

@@ -30,21 +30,10 @@ def pipeline_available() -> bool:
 
 SKIP_REASON = "the compiler pipeline (mphlang.load) has not landed on this branch yet"
 
-PIPELINE_BUGS = {
-    "algebraic-interpolation": (
-        "runtime bug: algebraic variables are left out of the local error test and reported from the "
-        "dense output, so between long steps they are off by far more than the tolerance (y = exp(x), "
-        "der(x) = 1: 98 % at t = 3.19); reproduction: tests/library/models/PipelineBugs.mph, AlgebraicInterpolation"),
-    "relation-at-crossing": (
-        "runtime bug: at a located zero crossing the held relation is re-evaluated at the event point, "
-        "where it can still read the old value, so it stays stale until the next crossing "
-        "(reproduction: tests/library/models/PipelineBugs.mph, RelationAtCrossing)"),
-    "stiff-reinit": (
-        "runtime bug: the initialization's square Newton steps use lstsq with cond=1e-13, which drops "
-        "y' columns with coefficients V/beta ~ 1e-13 and stops at a least-squares point "
-        "(reproduction: tests/library/models/PipelineBugs.mph, StiffReinit)"),
-}
-"""Known pipeline bugs that keep a physics test from passing, by key: the reason shown when skipped."""
+PIPELINE_BUGS: dict[str, str] = {}
+"""Known pipeline bugs that keep a physics test from passing, by key: the reason shown when skipped.
+(None open: algebraic-interpolation, relation-at-crossing and stiff-reinit are fixed, their
+reproductions are in test_pipeline_bugs.py.)"""
 
 
 def pipeline_bug(key: str):
@@ -111,9 +100,9 @@ def final(result, name: str) -> float:
 def assert_relation(actual, desired, rel: float = 1e-6, scale: float | None = None) -> None:
     """Assert an algebraic relation between trajectories to `rel` of the signal's magnitude.
 
-    Results hold state trajectories to the solver tolerance and algebraic ones as the
-    solver's interpolation gives them, so relations that are exact in the model hold to
-    about the tolerance (1e-8 here), not to round-off: 1e-6 of the largest magnitude
+    Results hold state trajectories to the solver tolerance and algebraic ones solved from
+    the interpolated states, so relations that are exact in the model hold to about the
+    tolerance (1e-8 here), not to round-off: 1e-6 of the largest magnitude
     (or of `scale` when the relation's own values are small against the signal's range).
     """
     actual, desired = np.broadcast_arrays(np.asarray(actual, dtype=float), np.asarray(desired, dtype=float))

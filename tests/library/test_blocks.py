@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from library_support import SKIP_REASON, assert_relation, pipeline_available, pipeline_bug, series, simulate, times
+from library_support import SKIP_REASON, assert_relation, pipeline_available, series, simulate, times
 
 pytestmark = pytest.mark.skipif(not pipeline_available(), reason=SKIP_REASON)
 
@@ -50,7 +50,6 @@ def test_math_blocks():
     np.testing.assert_allclose(series(r, "integrator.y"), (1 - np.cos(4 * np.pi * t)) / (4 * np.pi), atol=1e-7)
 
 
-@pipeline_bug("algebraic-interpolation")
 def test_abs_and_limiter():
     # abs generates no event (Modelica 3.7.1): its kink is stepped over and the output
     # interpolated, which must still hold |u| to the tolerance at the output times. With

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from library_support import (SKIP_REASON, assert_relation, final, pipeline_available, pipeline_bug, series, simulate,
+from library_support import (SKIP_REASON, assert_relation, final, pipeline_available, series, simulate,
                              times)
 
 pytestmark = pytest.mark.skipif(not pipeline_available(), reason=SKIP_REASON)
@@ -60,7 +60,6 @@ def test_inertance_line_rise():
     np.testing.assert_allclose(series(r, "line.q"), 2e-4 * (1 - np.exp(-10 * t)), rtol=0, atol=1e-9)
 
 
-@pipeline_bug("algebraic-interpolation")
 def test_accumulator_polytropic_law():
     r = simulate(FILE, "HydraulicTests.AccumulatorCharge", stop=50)
     t = times(r)
@@ -72,7 +71,6 @@ def test_accumulator_polytropic_law():
     assert final(r, "accumulator.p") == pytest.approx(1e6 * 2**1.4, rel=1e-5)
 
 
-@pipeline_bug("relation-at-crossing")
 def test_check_valve_flows_one_way():
     r = simulate(FILE, "HydraulicTests.CheckValveOneWay", stop=2)
     dp, q = series(r, "valve.dp"), series(r, "valve.q")

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.special import ellipk
 
-from library_support import (SKIP_REASON, assert_relation, pipeline_available, pipeline_bug, series, simulate,
+from library_support import (SKIP_REASON, assert_relation, pipeline_available, series, simulate,
                              simulate_example, times)
 
 pytestmark = pytest.mark.skipif(not pipeline_available(), reason=SKIP_REASON)
@@ -108,7 +108,6 @@ def test_four_bar_follows_the_loop_equations():
     assert theta[-1] - theta[0] > 2 * np.pi  # the crank turns over, the rocker rocks
 
 
-@pipeline_bug("algebraic-interpolation")
 def test_four_bar_keeps_its_kinetic_energy():
     # The body velocities are algebraic (dummy derivatives): reported from the interpolation.
     r = _four_bar()

@@ -1,0 +1,117 @@
+"""Consistent output points: the algebraic variables solved from F = 0 at each output time.
+
+The local error test of the solvers counts the differential components only
+(`DaeSolver`, item 8), and their dense output interpolates every component
+of y. Between long steps the interpolant of an algebraic variable can then be
+far from the value the equations give (y = exp(x) with der(x) = 1: 98 % off
+in the middle of a long step), while the differential components are
+interpolated to the tolerance. At every output time t the recorded point is
+therefore made consistent: the interpolated differential components x(t)
+are kept, and the index-1 system
+
+    F(t, [x, z], [x', z']) = 0    for the algebraic z and the derivatives x'
+
+is solved by Newton's method from the interpolated (z, x'), with the matrix
+[dF/dz, dF/dx'] (square and nonsingular for an index-1 DAE), as the
+restart after an event does. The factorization of one Jacobian is reused
+for the points of one step and refreshed when Newton converges slowly;
+a point where Newton fails keeps its interpolated values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .base import RECOVERABLE
+from .common import DENSE_LIMIT, SingularMatrixError, dense_lu, dense_solve, sparse_lu, sparse_solve
+from .system import DAESystem
+
+MAX_ITERATIONS = 8  # Newton iterations per output point
+MAX_REFRESHES = 3  # new Jacobians per output point
+CONVERGED = 1e-3  # the last Newton step is this fraction of the error weights at convergence
+SLOW = 0.5  # a contraction factor above this asks for a fresh Jacobian (see `_too_slow`)
+
+
+class AlgebraicProjection:
+    """Solves F = 0 for the algebraic components and the derivatives at fixed differential components."""
+
+    def __init__(self, system: DAESystem, p: np.ndarray, u, scale):
+        """`scale(y)` gives the error weights rtol*|y| + atol*nominal of the solver."""
+        self.system, self.p, self.u, self.scale = system, np.asarray(p, float), u, scale
+        differential = np.asarray(system.differential, bool)
+        self.algebraic = np.flatnonzero(~differential)
+        self.diff = np.flatnonzero(differential)
+        self.dense = system.n <= DENSE_LIMIT
+        self.lu = None  # factorization of [dF/dz, dF/dx'] at the last point it was computed
+
+    @property
+    def needed(self) -> bool:
+        """Whether there is anything to solve for: some component of y is algebraic."""
+        return self.algebraic.size > 0
+
+    def points(self, ts, y: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The columns of (y, y') (shape (n, m), at the times ts) made consistent; a fresh Jacobian first."""
+        y, yp = np.array(y, float), np.array(yp, float)
+        self.lu = None
+        for j, t in enumerate(np.atleast_1d(ts)):
+            y[:, j], yp[:, j] = self.point(float(t), y[:, j], yp[:, j])
+        return y, yp
+
+    def point(self, t: float, y: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(y, y') at t with F = 0 solved for (z, x'), or the given values if Newton fails."""
+        with np.errstate(all="ignore"):
+            if self.lu is None and not self._factor(t, y, yp):
+                return y, yp
+            solved = self._newton(t, y, yp)
+        return (y, yp) if solved is None else solved
+
+    def _factor(self, t: float, y: np.ndarray, yp: np.ndarray) -> bool:
+        try:
+            jy, jyp = self.system.jac_matrices(t, y, yp, self.p, self.u(t))
+            matrix = sp.hstack([jy.tocsc()[:, self.algebraic], jyp.tocsc()[:, self.diff]], format="csc")
+            self.lu = dense_lu(matrix.toarray()) if self.dense else sparse_lu(matrix)
+        except (*RECOVERABLE, SingularMatrixError):
+            self.lu = None
+        return self.lu is not None
+
+    def _newton(self, t: float, y: np.ndarray, yp: np.ndarray):
+        """Newton from (y, y'): the solution, or None if it does not converge.
+
+        The factorization is kept while the steps contract by SLOW or better (a chord
+        iteration, one residual per step) and refreshed at the current iterate otherwise.
+        """
+        y, yp = y.copy(), yp.copy()
+        solve = dense_solve if self.dense else sparse_solve
+        weights = np.concatenate([self.scale(y)[self.algebraic], self.scale(yp)[self.diff]])
+        last, refreshes = np.inf, 0
+        for iteration in range(MAX_ITERATIONS):
+            try:
+                r = np.asarray(self.system.residual(t, y, yp, self.p, self.u(t)), float)
+            except RECOVERABLE:
+                return None
+            dx = solve(self.lu, -r)
+            if not (np.all(np.isfinite(r)) and np.all(np.isfinite(dx))):
+                return None
+            y[self.algebraic] += dx[:self.algebraic.size]
+            yp[self.diff] += dx[self.algebraic.size:]
+            size = float(np.max(np.abs(dx) / weights, initial=0.0))
+            if size <= CONVERGED:
+                return y, yp
+            if _too_slow(size, last, MAX_ITERATIONS - 1 - iteration):
+                if refreshes == MAX_REFRESHES or not self._factor(t, y, yp):
+                    return None
+                refreshes += 1
+                size = np.inf  # no rate across a new Jacobian
+            last = size
+        return None
+
+
+def _too_slow(size: float, last: float, remaining: int) -> bool:
+    """Whether steps contracting at the rate size/last stay above CONVERGED for `remaining` more
+    iterations (the geometric bound size * rate^remaining / (1 - rate), as in Hairer & Wanner's
+    Radau5), or contract by less than SLOW: a fresh Jacobian is then cheaper than the iterations."""
+    if not np.isfinite(last) or remaining == 0:
+        return False
+    rate = size / last
+    return rate > SLOW or size * rate ** remaining / (1.0 - rate) > CONVERGED
