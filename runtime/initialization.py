@@ -172,19 +172,31 @@ def _equation_labels(system: DAESystem) -> list[str]:
 
 
 def _solve_linear(jac, rhs: np.ndarray) -> np.ndarray:
-    """J dx = rhs (J dense or sparse): LU when square, least squares otherwise (over- or under-determined)."""
+    """J dx = rhs (J dense or sparse): least squares on the column-scaled J for small problems
+    (square or not), sparse LU for large square ones, LSQR for large non-square ones.
+
+    Small dense and small square problems use a complete orthogonal factorization: a Jacobian that is singular at
+    the guess (a linkage at a dead point, velocities all 0) gets the minimum-norm step, not a
+    huge one along its null space. Its rank decision (cond = 1e-13) is taken on J D^-1 with
+    D = the largest magnitude in each column, so a column that is small only by its units
+    (V/beta der(p) with V/beta = 7e-14) is not taken for a dependent one; dx = D^-1 z.
+    """
     rows, cols = jac.shape
-    if not sp.issparse(jac):
-        # complete orthogonal factorization: a Jacobian that is singular at the guess (a linkage at a
-        # dead point, velocities all 0) gets the minimum-norm step, not a huge one along its null space
-        return scipy.linalg.lstsq(jac, rhs, cond=1e-13, lapack_driver="gelsy")[0]
-    if rows == cols and rows <= 4 * DENSE_LIMIT:
-        return scipy.linalg.lstsq(jac.toarray(), rhs, cond=1e-13, lapack_driver="gelsy")[0]
-    if rows == cols:
-        return sparse_lu(jac.tocsc()).solve(rhs)
-    if max(rows, cols) <= 4 * DENSE_LIMIT:
-        return np.linalg.lstsq(jac.toarray(), rhs, rcond=None)[0]
-    return spla.lsqr(jac, rhs, atol=1e-14, btol=1e-14)[0]
+    small = max(rows, cols) <= 4 * DENSE_LIMIT
+    if sp.issparse(jac) and not small:
+        if rows == cols:
+            return sparse_lu(jac.tocsc()).solve(rhs)
+        return spla.lsqr(jac, rhs, atol=1e-14, btol=1e-14)[0]
+    orthogonal = rows == cols or not sp.issparse(jac)
+    dense = jac.toarray() if sp.issparse(jac) else np.asarray(jac, float)
+    column_scale = np.max(np.abs(dense), axis=0, initial=0.0)
+    column_scale = np.where((column_scale > 0) & np.isfinite(column_scale), column_scale, 1.0)
+    scaled = dense / column_scale
+    if orthogonal:
+        z = scipy.linalg.lstsq(scaled, rhs, cond=1e-13, lapack_driver="gelsy")[0]
+    else:
+        z = np.linalg.lstsq(scaled, rhs, rcond=None)[0]
+    return z / column_scale
 
 
 def damped_newton(fun: Callable, jac: Callable, x0: np.ndarray, weights: np.ndarray,

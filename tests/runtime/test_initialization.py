@@ -234,3 +234,24 @@ def test_simulate_passes_the_simplified_system_to_initialization():
     assert r.status == "success", r.message
     assert calls and np.max(np.abs(r["z"] - 1.0)) < 1e-10
     assert abs(r.final("x") - np.exp(-1.0)) < 1e-6
+
+
+def test_tiny_derivative_coefficients_are_not_dropped():
+    # two hydraulic chambers V/beta p' = flow (V/beta = 6.7e-14) joined by q = G (p1 - p2): the
+    # y' columns are 1e-13 of the others, which a rank decision on the unscaled Jacobian drops
+    # (it then stops at a least-squares point: q = 6.7e-7 instead of 1e-6, p' ~ 1e-20)
+    c, g, q_in = 8e-5 / 1.2e9, 1e-11, 2e-6
+
+    def residual(t, y, yp, p, u):
+        p1, p2, q, dp = y
+        return np.array([c * yp[0] - (q_in - q), c * yp[1] - q, q - g * dp, dp - (p1 - p2)])
+
+    def jacobian(t, y, yp, p, u):
+        dfdy = np.array([[0, 0, 1, 0], [0, 0, -1, 0], [0, 0, 1, -g], [-1, 1, 0, 1.0]])
+        return dfdy, np.diag([c, c, 0, 0])
+
+    system = make_system(["p1", "p2", "q", "dp"], [True, True, False, False], residual, jacobian,
+                         [2e5, 1e5, 0, 0], [0, 0, 0, 0])
+    y, yp = initialize(system, 0.0)
+    np.testing.assert_allclose(y, [2e5, 1e5, 1e-6, 1e5], rtol=1e-12)
+    np.testing.assert_allclose(yp[:2], [(q_in - 1e-6) / c, 1e-6 / c], rtol=1e-10)
