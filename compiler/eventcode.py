@@ -5,6 +5,11 @@ before the event iteration step, so `pre(d)` of a discrete `d` is `pp[k]`;
 `pre(x)` of a continuous `x` is its left limit, which is the current
 `y` value when the actions run (reinit values are computed from the state
 before any of them is applied: all actions of a branch are simultaneous).
+
+`initial()` is the keyword argument `initial` of `when_conditions` and of the
+actions: the runtime passes True at the initial event, right after the
+consistent initialization, so `when initial() then ... end when` acts there
+(Modelica §8.6); everywhere else in event code it is False.
 """
 
 from __future__ import annotations
@@ -30,16 +35,19 @@ class EventPrinter(Printer):
     true at the event where the relation became true.
     """
 
-    def __init__(self, names, left: Printer | None = None):
+    def __init__(self, names, left: Printer | None = None, initial: str = "False"):
         super().__init__(names)
         self.left = left
+        self.initial = initial  # the code of initial(): a variable of the function, or False
 
     def _FunctionSymbol(self, expr) -> str:
         name = expr.get_name()
         args = [self.print(a) for a in expr.args]
         if name == "sample":
             return f"_sample(t, {args[0]}, {args[1]})"
-        if name in ("initial", "terminal"):
+        if name == "initial":
+            return self.initial
+        if name == "terminal":
             return "False"
         before = self.left or self
         if name == "edge":
@@ -71,13 +79,14 @@ def event_source(structured, plan, function_source, events) -> str:
         return code
 
     printer = EventPrinter(names)
-    conditions_printer = EventPrinter(names, left=EventPrinter(left_names))
+    conditions_printer = EventPrinter(names, left=EventPrinter(left_names, initial="initial"), initial="initial")
+    actions_printer = EventPrinter(names, initial="initial")
     parts = [
         function_source("indicators", [i.expression for i in events.indicators], printer),
         "INDICATOR_INFO = " + repr([[i.description, i.location] for i in events.indicators]),
         _time_event_function(events.time_events, printer),
         _conditions_function(events.branches, conditions_printer),
-        _actions(events.branches, plan, printer, structured),
+        _actions(events.branches, plan, actions_printer, structured),
         _asserts(structured, printer, function_source),
     ]
     return "\n\n\n".join(parts)
@@ -104,7 +113,7 @@ def _time_event_function(time_events, printer) -> str:
 def _conditions_function(branches, printer) -> str:
     items = ", ".join(f"bool({printer.print(b.condition)})" for b in branches)
     info = [{"clause": b.clause, "location": b.location} for b in branches]
-    return "\n".join(["def when_conditions(t, y, yp, p, u, pp, py=None, pyp=None):",
+    return "\n".join(["def when_conditions(t, y, yp, p, u, pp, py=None, pyp=None, initial=False):",
                       "    py, pyp = (y, yp) if py is None else (py, pyp)", _UNPACK,
                       "    py = list(py); pyp = list(pyp)", f"    return [{items}]", "",
                       "", f"WHEN_INFO = {info!r}"])
@@ -115,7 +124,7 @@ def _actions(branches, plan, printer, structured) -> str:
     y_index = {s.name: i for i, s in enumerate(plan.y)}
     states = {s.name for s, d in zip(plan.y, structured.layout.differential) if d}
     for k, branch in enumerate(branches):
-        lines = [f"def _when_{k}(t, y, yp, p, u, pp):", _UNPACK]
+        lines = [f"def _when_{k}(t, y, yp, p, u, pp, initial=False):", _UNPACK]
         reinits, message = [], None
         for j, action in _ordered(branch.actions):
             if action.kind == "terminate":

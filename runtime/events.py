@@ -15,10 +15,20 @@ At an event time t_e (a located zero crossing or a scheduled time event):
 
 Many events in a vanishing span of time is chattering (or Zeno behaviour):
 the run stops with the indicator, its source line and a hint.
+
+The initial event (`initial_event`) follows the consistent initialization at
+t0: the conditions are evaluated with `initial()` true against their values
+with it false, so exactly the branches that `initial()` makes true fire
+(`when initial() then ... end when`, Modelica §8.6), with event iteration and
+re-initialization as at any event. In the equations initial() is held like a
+relation: generated code whose `relation_values` takes the keyword `initial`
+gets True during the initialization and the initial event, and False after it
+(`if initial() then a else b` uses a in the initialization problem only).
 """
 
 from __future__ import annotations
 
+import inspect
 from collections import deque
 from dataclasses import replace
 
@@ -32,29 +42,55 @@ CHATTER_COUNT = 50  # this many events ...
 CHATTER_SPAN = 1e-6  # ... within this fraction of the simulated interval is chattering or Zeno behaviour
 
 
-def update_relations(system: DAESystem, t, y, yp, p, u) -> np.ndarray:
-    """p with the held relation values recomputed at (t, y, y')."""
+def takes_initial(fn) -> bool:
+    """Whether the generated function `fn` takes the keyword `initial` (the value of initial())."""
+    return fn is not None and "initial" in inspect.signature(fn).parameters
+
+
+def update_relations(system: DAESystem, t, y, yp, p, u, initial: bool = False) -> np.ndarray:
+    """p with the held relation values recomputed at (t, y, y'); `initial`: with initial() true."""
     r0, r1 = system.relations
     if r1 <= r0 or system.relation_values is None:
         return p
     p = np.array(p, float)
-    p[r0:r1] = system.relation_values(t, y, yp, p, u)
+    flag = {"initial": True} if initial and takes_initial(system.relation_values) else {}
+    p[r0:r1] = system.relation_values(t, y, yp, p, u, **flag)
     return p
 
 
 def initialize_consistently(system: DAESystem, t0: float, p, u,
                             simplified: DAESystem | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(y, y', p) at t0 with the relations held at values that agree with the solution found."""
+    """(y, y', p) at t0 with the relations held at values that agree with the solution found
+    (initial() is true in the initialization problem)."""
     y, yp = np.asarray(system.y0, float), np.zeros(system.n)
-    p = update_relations(system, t0, y, yp, p, u)
+    p = update_relations(system, t0, y, yp, p, u, initial=True)
     for _ in range(MAX_ITERATIONS):
         y, yp = initialize(system, t0, p, u, simplified=simplified)
-        settled = update_relations(system, t0, y, yp, p, u)
+        settled = update_relations(system, t0, y, yp, p, u, initial=True)
         if np.array_equal(settled, p):
             return y, yp, p
         p = settled
     raise EventError(f"error[ER012]: initialization at t={t0:.10g} does not settle: relations keep "
                      "changing between the initial solutions")
+
+
+def initial_event(system: DAESystem, t0: float, t1: float, y, yp, p, u):
+    """(y, y', p, terminate message or None) after the initial event at t0 (module docstring).
+
+    The branches that initial() makes true act; then initial() becomes false, and the
+    relations that held initial() in the equations (`if initial() then a else b`) change,
+    with the algebraic variables and y' made consistent again. The point is returned
+    unchanged when neither happens.
+    """
+    handler = EventHandler(system, t0, t1, y, yp, p, u)
+    message = None
+    if takes_initial(system.when_conditions):
+        y, yp, p, message = handler.handle(t0, y, yp, p, "initial()", initial=True)
+    if message is None and takes_initial(system.relation_values):
+        after = update_relations(system, t0, y, yp, p, u(t0))
+        if not np.array_equal(after, p):
+            y, yp, p = handler.settle(t0, y, yp, after)
+    return y, yp, p, message
 
 
 class EventError(Exception):
@@ -72,51 +108,68 @@ class EventHandler:
         self.left = (np.asarray(y, float), np.asarray(yp, float))
         self.conditions = self._conditions(t0, y, yp, p, p)
 
-    def _conditions(self, t, y, yp, p, pp, left=None) -> np.ndarray:
+    def _conditions(self, t, y, yp, p, pp, left=None, initial: bool = False) -> np.ndarray:
         """Values of the `when` conditions; `left` = (y, y') that `pre` reads inside edge/change."""
         fn = self.system.when_conditions
         if fn is None:
             return np.zeros(0, dtype=bool)
         py, pyp = left if left is not None else (y, yp)
-        return np.asarray(fn(t, y, yp, p, self.u(t), pp, py, pyp), dtype=bool)
+        flag = {"initial": True} if initial else {}
+        return np.asarray(fn(t, y, yp, p, self.u(t), pp, py, pyp, **flag), dtype=bool)
 
     def observe(self, t, y, yp, p) -> None:
         """Remember the conditions at an accepted point (they are `pre` for the next event)."""
         self.left = (np.asarray(y, float), np.asarray(yp, float))
         self.conditions = self._conditions(t, y, yp, p, p)
 
-    def handle(self, t: float, y, yp, p, cause: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
-        """(y, y', p, terminate message or None) after the event at t; see the module docstring."""
-        self._check_chattering(t, cause)
-        y, p = np.array(y, float), np.array(p, float)
-        before = self.conditions
-        message = None
+    def handle(self, t: float, y, yp, p, cause: str,
+               initial: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+        """(y, y', p, terminate message or None) after the event at t; see the module docstring.
+
+        `initial` makes it the initial event: initial() is true, and a point where no branch
+        fires is returned as it is.
+        """
+        if not initial:
+            self._check_chattering(t, cause)
+        y0, yp0, p0 = y, yp, p
+        y, p, message, acted = self._iterate(t, np.array(y, float), yp, np.array(p, float), initial)
+        if initial and not acted:
+            return y0, yp0, p0, None
+        y, yp, p = self.settle(t, y, yp, p, initial)
+        return y, yp, p, message
+
+    def settle(self, t: float, y, yp, p, initial: bool = False):
+        """(y, y', p): the algebraic variables and y' re-initialised, until the relations agree."""
+        for _ in range(MAX_ITERATIONS):
+            y, yp = self._reinitialize(t, y, yp, p)
+            settled = update_relations(self.system, t, y, yp, p, self.u(t), initial)
+            if np.array_equal(settled, p):
+                break
+            p = settled
+        return y, yp, p
+
+    def _iterate(self, t: float, y, yp, p, initial: bool):
+        """Event iteration: (y, p, terminate message or None, whether any branch fired)."""
+        before = self._conditions(t, y, yp, p, p) if initial else self.conditions
+        message, acted = None, False
         left = self.left  # the first evaluation sees the relations' values before the event
         for _ in range(MAX_ITERATIONS):
-            p = update_relations(self.system, t, y, yp, p, self.u(t))
-            now = self._conditions(t, y, yp, p, p, left)
+            p = update_relations(self.system, t, y, yp, p, self.u(t), initial)
+            now = self._conditions(t, y, yp, p, p, left, initial)
             left = None
             fired = self._fired(now, before)
             if not fired:
                 self.conditions = now
-                break
+                return y, p, message, acted
             pre_p = p.copy()
-            y, p, message = self._apply(fired, t, y, yp, p, pre_p)
-            before = now
+            y, p, message = self._apply(fired, t, y, yp, p, pre_p, initial)
+            before, acted = now, True
             if message is not None or np.array_equal(p[slice(*self.system.discrete)],
                                                      pre_p[slice(*self.system.discrete)]):
-                self.conditions = self._conditions(t, y, yp, p, pre_p)
-                break
-        else:
-            raise EventError(f"error[ER011]: event iteration at t={t:.10g} did not converge: the discrete "
-                             f"variables keep changing after {MAX_ITERATIONS} iterations")
-        for _ in range(MAX_ITERATIONS):  # relations must agree with the re-initialised point
-            y, yp = self._reinitialize(t, y, yp, p)
-            settled = update_relations(self.system, t, y, yp, p, self.u(t))
-            if np.array_equal(settled, p):
-                break
-            p = settled
-        return y, yp, p, message
+                self.conditions = self._conditions(t, y, yp, p, pre_p, initial=initial)
+                return y, p, message, acted
+        raise EventError(f"error[ER011]: event iteration at t={t:.10g} did not converge: the discrete "
+                         f"variables keep changing after {MAX_ITERATIONS} iterations")
 
     def _fired(self, now: np.ndarray, before: np.ndarray) -> list[int]:
         """Branches that fire: rising edge, first of its clause only."""
@@ -130,10 +183,11 @@ class EventHandler:
                 taken.add(clause)  # an active earlier branch blocks the elsewhen branches after it
         return fired
 
-    def _apply(self, fired, t, y, yp, p, pre_p):
+    def _apply(self, fired, t, y, yp, p, pre_p, initial: bool = False):
         new_y, new_p, message = y.copy(), p.copy(), None
+        flag = {"initial": True} if initial else {}
         for k in fired:
-            ky, kp, text = self.system.when_actions[k](t, y, yp, p, self.u(t), pre_p)
+            ky, kp, text = self.system.when_actions[k](t, y, yp, p, self.u(t), pre_p, **flag)
             changed_y = ky != y
             changed_p = kp != p
             new_y[changed_y], new_p[changed_p] = ky[changed_y], kp[changed_p]

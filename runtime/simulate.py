@@ -12,7 +12,7 @@ from typing import Callable
 import numpy as np
 
 from .base import DaeSolver
-from .events import EventError, initialize_consistently
+from .events import EventError, initial_event, initialize_consistently
 from .initialization import InitializationError
 from .loop import Run
 from .result import SimulationResult
@@ -148,11 +148,15 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
     start = time.perf_counter()
     try:
         y0, yp0, p = initialize_consistently(system, t0, p, u(t0), simplified=simplified)
+        y0, yp0, p, message = initial_event(system, t0, t1, y0, yp0, p, u)
     except (InitializationError, EventError) as exc:
         timings["initialize"] = time.perf_counter() - start
         return _result(system, recorder, p, u, "failed", f"{exc} (at t={t0:.10g})", t0, {}, timings, [])
     timings["initialize"] = time.perf_counter() - start
     recorder.record_first(y0, yp0, p)
+    if message is not None:  # terminate() in `when initial()`
+        return _result(system, recorder, p, u, "terminated", f"terminate at t={t0:.10g}: {message}", t0, {},
+                       timings, [])
     if system.n == 0:  # nothing to integrate: outputs depend on t, p and u only
         recorder.count = len(grid)
         return _result(system, recorder, p, u, "success", "", t1, {}, timings, [])
