@@ -57,6 +57,7 @@ class Run:
         self.deferred: tuple[float, str] | None = None  # the time event that a refined stretch stops short of
         self.refining = False  # the solver runs up to a located crossing (see `_refine`)
         self.event_seconds = 0.0
+        self.projection: AlgebraicProjection | None = None  # kept while system and p stay (`_projection`)
 
     def _bound(self, t: float) -> float:
         """The solver's t_bound: t1, or the float just before the next time event.
@@ -253,16 +254,23 @@ class Run:
             lo, g_lo = hi, g_hi
         return [], t_new, None
 
+    def _projection(self) -> AlgebraicProjection:
+        """The projection of the current system and p; its factorization carries over between steps."""
+        if self.projection is None or not self.projection.serves(self.system, self.p):
+            self.projection = AlgebraicProjection(self.system, self.p, self.u, self.solver.scale)
+        self.projection.scale = self.solver.scale  # error weights of the solver running now
+        return self.projection
+
     def _consistent(self, dense):
         """t -> (y, y') of the dense output with the algebraic variables solved (`projection`)."""
-        projection = AlgebraicProjection(self.system, self.p, self.u, self.solver.scale)
+        projection = self._projection()
         if not projection.needed:
             return dense
         return lambda t: projection.point(float(t), *dense(t))
 
     def _record(self, dense, t_end: float) -> None:
         """Record the output times up to t_end, each made consistent (`projection`)."""
-        projection = AlgebraicProjection(self.system, self.p, self.u, self.solver.scale)
+        projection = self._projection()
         convert = self.to_original
 
         def consistent(ts):

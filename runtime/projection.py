@@ -14,8 +14,9 @@ are kept, and the index-1 system
 is solved by Newton's method from the interpolated (z, x'), with the matrix
 [dF/dz, dF/dx'] (square and nonsingular for an index-1 DAE), as the
 restart after an event does. The factorization of one Jacobian is reused
-for the points of one step and refreshed when Newton converges slowly;
-a point where Newton fails keeps its interpolated values.
+from point to point and step to step (one LU per output point doubled the
+run time of a 13,000-unknown chain) and refreshed when Newton converges
+slowly; a point where Newton fails keeps its interpolated values.
 """
 
 from __future__ import annotations
@@ -45,15 +46,18 @@ class AlgebraicProjection:
         self.dense = system.n <= DENSE_LIMIT
         self.lu = None  # factorization of [dF/dz, dF/dx'] at the last point it was computed
 
+    def serves(self, system: DAESystem, p: np.ndarray) -> bool:
+        """Whether this projection is the one for `system` at the parameters (and relations) p."""
+        return system is self.system and np.array_equal(p, self.p)
+
     @property
     def needed(self) -> bool:
         """Whether there is anything to solve for: some component of y is algebraic."""
         return self.algebraic.size > 0
 
     def points(self, ts, y: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The columns of (y, y') (shape (n, m), at the times ts) made consistent; a fresh Jacobian first."""
+        """The columns of (y, y') (shape (n, m), at the times ts) made consistent."""
         y, yp = np.array(y, float), np.array(yp, float)
-        self.lu = None
         for j, t in enumerate(np.atleast_1d(ts)):
             y[:, j], yp[:, j] = self.point(float(t), y[:, j], yp[:, j])
         return y, yp

@@ -25,3 +25,11 @@ def test_elsewhen_after_initial_branch(solver):
     assert last_value(result, "which", np.log(2) + 0.01) == 2
     crossings = [t for t, cause in result.events if "x < 1" in cause]
     np.testing.assert_allclose(crossings, [np.log(2)], atol=1e-7)
+
+
+def test_terminate_at_the_initial_event():
+    result = fixture("InitialTerminate.mph").simulate()
+    assert result.status == "terminated"
+    assert "nothing to simulate" in result.message and result.t_reached == 0.0
+    np.testing.assert_array_equal(result.t, [0.0])
+    assert result["x"][0] == 1.0
