@@ -31,6 +31,7 @@ from .system import DAESystem
 MAX_ITERATIONS = 8  # Newton iterations per output point
 MAX_REFRESHES = 3  # new Jacobians per output point
 CONVERGED = 1e-3  # the last Newton step is this fraction of the error weights at convergence
+MAX_SINGULAR = 3  # failed factorizations after which a projection stops trying (output as interpolated)
 SLOW = 0.5  # a contraction factor above this asks for a fresh Jacobian (see `_too_slow`)
 
 
@@ -45,6 +46,7 @@ class AlgebraicProjection:
         self.diff = np.flatnonzero(differential)
         self.dense = system.n <= DENSE_LIMIT
         self.lu = None  # factorization of [dF/dz, dF/dx'] at the last point it was computed
+        self.singular = 0  # factorizations that failed (a matrix singular along the whole stretch costs once)
 
     def serves(self, system: DAESystem, p: np.ndarray) -> bool:
         """Whether this projection is the one for `system` at the parameters (and relations) p."""
@@ -65,7 +67,7 @@ class AlgebraicProjection:
     def point(self, t: float, y: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(y, y') at t with F = 0 solved for (z, x'), or the given values if Newton fails."""
         with np.errstate(all="ignore"):
-            if self.lu is None and not self._factor(t, y, yp):
+            if self.lu is None and (self.singular >= MAX_SINGULAR or not self._factor(t, y, yp)):
                 return y, yp
             solved = self._newton(t, y, yp)
         return (y, yp) if solved is None else solved
@@ -77,45 +79,59 @@ class AlgebraicProjection:
             self.lu = dense_lu(matrix.toarray()) if self.dense else sparse_lu(matrix)
         except (*RECOVERABLE, SingularMatrixError):
             self.lu = None
+            self.singular += 1
         return self.lu is not None
 
     def _newton(self, t: float, y: np.ndarray, yp: np.ndarray):
         """Newton from (y, y'): the solution, or None if it does not converge.
 
-        The factorization is kept while the steps contract by SLOW or better (a chord
-        iteration, one residual per step) and refreshed at the current iterate otherwise.
+        The factorization is kept while the steps contract fast enough (a chord iteration,
+        one residual per step, `_too_slow`); otherwise it is refreshed, at the current iterate
+        when the steps still contract, at the start point when they grow.
         """
-        y, yp = y.copy(), yp.copy()
-        solve = dense_solve if self.dense else sparse_solve
         weights = np.concatenate([self.scale(y)[self.algebraic], self.scale(yp)[self.diff]])
-        last, refreshes = np.inf, 0
+        start = (y, yp)
+        for _ in range(MAX_REFRESHES + 1):
+            outcome, y_new, yp_new = self._chord(t, y.copy(), yp.copy(), weights)
+            if outcome == "converged":
+                return y_new, yp_new
+            if outcome == "failed":
+                return None
+            y, yp = (y_new, yp_new) if outcome == "slow" else start
+            if not self._factor(t, y, yp):
+                return None
+        return None
+
+    def _chord(self, t: float, y: np.ndarray, yp: np.ndarray, weights: np.ndarray):
+        """Newton steps with the current factorization: ('converged' | 'slow' | 'diverged' | 'failed', y, y')."""
+        solve = dense_solve if self.dense else sparse_solve
+        last = np.inf
         for iteration in range(MAX_ITERATIONS):
             try:
                 r = np.asarray(self.system.residual(t, y, yp, self.p, self.u(t)), float)
             except RECOVERABLE:
-                return None
+                return "failed", y, yp
             dx = solve(self.lu, -r)
             if not (np.all(np.isfinite(r)) and np.all(np.isfinite(dx))):
-                return None
+                return "failed", y, yp
+            size = float(np.max(np.abs(dx) / weights, initial=0.0))
+            if size >= last:  # growing: this matrix does not fit the point; the step is not taken
+                return "diverged", y, yp
             y[self.algebraic] += dx[:self.algebraic.size]
             yp[self.diff] += dx[self.algebraic.size:]
-            size = float(np.max(np.abs(dx) / weights, initial=0.0))
             if size <= CONVERGED:
-                return y, yp
+                return "converged", y, yp
             if _too_slow(size, last, MAX_ITERATIONS - 1 - iteration):
-                if refreshes == MAX_REFRESHES or not self._factor(t, y, yp):
-                    return None
-                refreshes += 1
-                size = np.inf  # no rate across a new Jacobian
+                return "slow", y, yp
             last = size
-        return None
+        return "slow", y, yp
 
 
 def _too_slow(size: float, last: float, remaining: int) -> bool:
     """Whether steps contracting at the rate size/last stay above CONVERGED for `remaining` more
     iterations (the geometric bound size * rate^remaining / (1 - rate), as in Hairer & Wanner's
     Radau5), or contract by less than SLOW: a fresh Jacobian is then cheaper than the iterations."""
-    if not np.isfinite(last) or remaining == 0:
+    if not np.isfinite(last):
         return False
     rate = size / last
     return rate > SLOW or size * rate ** remaining / (1.0 - rate) > CONVERGED
