@@ -30,6 +30,7 @@ from .stateselect import SWITCH_RATIO, LayoutMap, selection_quality, switch_syst
 from .system import DAESystem
 
 PAST_ZERO = 1e-9  # an event is handled where its indicator is past zero by this fraction of its bracket value
+EVENT_CONVERGED = 1e-9  # Newton steps, in error weights, at which an event point is consistent
 SUBSTEPS = 4  # parts of a step at whose ends the indicators are checked for sign changes
 
 
@@ -46,9 +47,10 @@ class Run:
         self.events: list[tuple[float, str]] = []
         self.totals: dict[str, int] = {}
         self.time_event: tuple[float, str] | None = None
+        self.zero_sides: tuple[DAESystem, np.ndarray] | None = None  # see `_zero_sides`
         self.solver = make_solver(system, t0, y0, yp0, self._bound(t0), self.p)
         self.handler = EventHandler(system, t0, t1, y0, yp0, self.p, u)
-        self.g_old = self._start_indicators(t0, y0, yp0)
+        self.g_old = self._indicators(t0, y0, yp0)
         self.switches = 0
         self.time_events = 0
         self.t_stopped: float | None = None
@@ -76,27 +78,31 @@ class Run:
         return float(max(np.nextafter(at, -np.inf), np.nextafter(t, np.inf)))
 
     def _indicators(self, t, y, yp):
-        if self.system.indicators is None:
-            return None
-        return np.asarray(self.system.indicators(t, y, yp, self.p, self.u(t)), float)
-
-    def _start_indicators(self, t, y, yp):
-        """The indicators at a (re)start point, an exact zero replaced by the side its relation is on.
+        """The indicators at (t, y, y'), an exact zero replaced by the side its relation is on there.
 
         A crossing is a sign change from a nonzero value, so an indicator that starts at exactly
-        0 (`x > 0` with x starting at 0) would never cross: the relation would keep its value
-        from the start however far x moved. At g = 0 a strict relation g < 0 is false and a
-        non-strict one g <= 0 is true, so g takes the tiny positive or negative value that has
-        the relation's value; leaving zero to the other side is then a crossing.
+        0 (`x > 0` with x starting at 0) would never cross, and the relation would keep its
+        value from the start however far x moved. At g = 0 a strict relation g < 0 is false and
+        a non-strict one g <= 0 is true, so g takes the tiny positive or negative value that has
+        the relation's value: a sign change is then exactly a change of the relation, and an
+        indicator that stays at 0 (a state at rest) makes no events.
         """
-        g = self._indicators(t, y, yp)
-        if g is None or np.all(g != 0):
-            return g
-        for k in np.flatnonzero(g == 0):
-            info = self.system.event_indicators[k] if k < len(self.system.event_indicators) else None
-            strict = info is None or not any(op in info.description for op in ("<=", ">="))
-            g[k] = np.finfo(float).tiny if strict else -np.finfo(float).tiny
+        if self.system.indicators is None:
+            return None
+        g = np.asarray(self.system.indicators(t, y, yp, self.p, self.u(t)), float)
+        if g.size and not np.all(g != 0):
+            zero = g == 0
+            g[zero] = self._zero_sides(g.size)[zero]
         return g
+
+    def _zero_sides(self, size: int) -> np.ndarray:
+        """Per indicator: +tiny for a strict relation (false at g = 0), -tiny for a non-strict one."""
+        if self.zero_sides is None or self.zero_sides[0] is not self.system or self.zero_sides[1].size != size:
+            infos = self.system.event_indicators
+            tiny = np.finfo(float).tiny
+            sides = [-tiny if k < len(infos) and _non_strict(infos[k].description) else tiny for k in range(size)]
+            self.zero_sides = (self.system, np.array(sides))
+        return self.zero_sides[1]
 
     def stats(self) -> dict[str, int]:
         stats = dict(self.totals)
@@ -197,7 +203,7 @@ class Run:
             return None
         self._accumulate_stats()
         self.solver = self.make_solver(self.system, t, y, yp, bound, self.p)
-        self.g_old = self._start_indicators(t, y, yp)
+        self.g_old = self._indicators(t, y, yp)
         return None
 
     def _accumulate_stats(self) -> None:
@@ -262,8 +268,9 @@ class Run:
         return self.projection
 
     def _consistent(self, dense):
-        """t -> (y, y') of the dense output with the algebraic variables solved (`projection`)."""
-        projection = self._projection()
+        """t -> (y, y') of the dense output with the algebraic variables solved (`projection`) to
+        rounding level: an event point is decided by margins far below the tolerance."""
+        projection = AlgebraicProjection(self.system, self.p, self.u, self.solver.scale, EVENT_CONVERGED)
         if not projection.needed:
             return dense
         return lambda t: projection.point(float(t), *dense(t))
@@ -302,7 +309,7 @@ class Run:
         if t >= self.t1:
             self.solver.status = "finished"
             self.time_event = None  # an event at t1 is the last one
-        self.g_old = self._start_indicators(t, y, yp)
+        self.g_old = self._indicators(t, y, yp)
         self._keep_switched()
         self.handler.system = system
         self.handler.observe(t, y, yp, self.p)
@@ -367,6 +374,11 @@ class Run:
         same = list(new.names) == list(self.original.names)
         self.to_original = None if same else LayoutMap.between(new, self.original)
         self._restart(new, t, y, yp)
+
+
+def _non_strict(description: str) -> bool:
+    """Whether the relation as written (`EventIndicator.description`) is <= or >=."""
+    return "<=" in description or ">=" in description
 
 
 def _past_zero(g, t_event: float, k: int, t_end: float, g_new, rounding: float) -> tuple[float, int]:

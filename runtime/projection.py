@@ -38,9 +38,12 @@ SLOW = 0.5  # a contraction factor above this asks for a fresh Jacobian (see `_t
 class AlgebraicProjection:
     """Solves F = 0 for the algebraic components and the derivatives at fixed differential components."""
 
-    def __init__(self, system: DAESystem, p: np.ndarray, u, scale):
-        """`scale(y)` gives the error weights rtol*|y| + atol*nominal of the solver."""
+    def __init__(self, system: DAESystem, p: np.ndarray, u, scale, converged: float = CONVERGED):
+        """`scale(y)` gives the error weights rtol*|y| + atol*nominal of the solver; Newton has
+        converged when its step is `converged` times them, or when the steps stop shrinking
+        below CONVERGED times them (the rounding floor of a tighter `converged`)."""
         self.system, self.p, self.u, self.scale = system, np.asarray(p, float), u, scale
+        self.converged = converged
         differential = np.asarray(system.differential, bool)
         self.algebraic = np.flatnonzero(~differential)
         self.diff = np.flatnonzero(differential)
@@ -115,23 +118,23 @@ class AlgebraicProjection:
             if not (np.all(np.isfinite(r)) and np.all(np.isfinite(dx))):
                 return "failed", y, yp
             size = float(np.max(np.abs(dx) / weights, initial=0.0))
-            if size >= last:  # growing: this matrix does not fit the point; the step is not taken
-                return "diverged", y, yp
+            if size >= last:  # growing: at the rounding floor, or a matrix that does not fit the point
+                return ("converged" if last <= CONVERGED else "diverged"), y, yp
             y[self.algebraic] += dx[:self.algebraic.size]
             yp[self.diff] += dx[self.algebraic.size:]
-            if size <= CONVERGED:
+            if size <= self.converged:
                 return "converged", y, yp
-            if _too_slow(size, last, MAX_ITERATIONS - 1 - iteration):
+            if _too_slow(size, last, MAX_ITERATIONS - 1 - iteration, self.converged):
                 return "slow", y, yp
             last = size
         return "slow", y, yp
 
 
-def _too_slow(size: float, last: float, remaining: int) -> bool:
-    """Whether steps contracting at the rate size/last stay above CONVERGED for `remaining` more
-    iterations (the geometric bound size * rate^remaining / (1 - rate), as in Hairer & Wanner's
-    Radau5), or contract by less than SLOW: a fresh Jacobian is then cheaper than the iterations."""
+def _too_slow(size: float, last: float, remaining: int, converged: float) -> bool:
+    """Whether steps contracting at the rate size/last stay above `converged` for `remaining` more
+    iterations (the geometric bound size * rate^remaining / (1 - rate) against `converged`, as
+    in Hairer & Wanner's Radau5), or contract by less than SLOW: a fresh Jacobian is then cheaper than the iterations."""
     if not np.isfinite(last):
         return False
     rate = size / last
-    return rate > SLOW or size * rate ** remaining / (1.0 - rate) > CONVERGED
+    return rate > SLOW or size * rate ** remaining / (1.0 - rate) > converged

@@ -47,13 +47,20 @@ def test_relation_from_its_threshold_at_the_start(c):
     assert np.array_equal(y > 0.5, x > c)
 
 
+def test_an_indicator_resting_on_zero_makes_no_events():
+    r = simulate(FILE, "PipelineBugs.RelationAtRest", stop=10)
+    assert r.status == "success" and not r.events
+    assert np.all(series(r, "y") == 0)
+
+
 @pytest.mark.parametrize("solver", ["bdf", "radau"])
-@pytest.mark.parametrize("c", [-0.5, 0.2, 0.6])
-def test_relation_of_an_algebraic_variable_flips_at_every_crossing(solver, c):
+@pytest.mark.parametrize(("c", "rtol"), [(-0.5, 1e-6), (0.2, 1e-6), (0.6, 1e-6), (0.7, 1e-4)])
+def test_relation_of_an_algebraic_variable_flips_at_every_crossing(solver, c, rtol):
     """Located on the interpolated z the event point was on the new side, and back on the old one once
-    z was recomputed there; the relation then kept its old value for half a period."""
+    z was recomputed there; the relation then kept its old value for half a period. (With rtol = 1e-4
+    the event point must be consistent to far better than the tolerance.)"""
     model = load(str(TEST_MODELS / FILE), "PipelineBugs.RelationOfAlgebraic")
-    r = model.simulate(stop=2, solver=solver, params={"c": c})
+    r = model.simulate(stop=2, solver=solver, params={"c": c}, rtol=rtol)
     assert r.status == "success"
     z, y = series(r, "z"), series(r, "y")
     assert np.array_equal(y > 0.5, z > c)
