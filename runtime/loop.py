@@ -77,7 +77,7 @@ class Run:
         self.time_event = (float(at), label)
         return float(max(np.nextafter(at, -np.inf), np.nextafter(t, np.inf)))
 
-    def _indicators(self, t, y, yp):
+    def _indicators(self, t, y, yp, sided: bool = True):
         """The indicators at (t, y, y'), an exact zero replaced by the side its relation is on there.
 
         A crossing is a sign change from a nonzero value, so an indicator that starts at exactly
@@ -85,12 +85,13 @@ class Run:
         value from the start however far x moved. At g = 0 a strict relation g < 0 is false and
         a non-strict one g <= 0 is true, so g takes the tiny positive or negative value that has
         the relation's value: a sign change is then exactly a change of the relation, and an
-        indicator that stays at 0 (a state at rest) makes no events.
+        indicator that stays at 0 (a state at rest) makes no events. (`sided=False` leaves the
+        zeros, for the root finder: regula falsi stalls on a tiny value where g = 0 exactly.)
         """
         if self.system.indicators is None:
             return None
         g = np.asarray(self.system.indicators(t, y, yp, self.p, self.u(t)), float)
-        if g.size and not np.all(g != 0):
+        if sided and g.size and not np.all(g != 0):
             zero = g == 0
             g[zero] = self._zero_sides(g.size)[zero]
         return g
@@ -218,7 +219,11 @@ class Run:
             y, yp = dense(t)
             return self._indicators(t, y, yp)
 
-        found, t_hi, g_hi = self._first_crossing(g, g_new)
+        def g_raw(t: float) -> np.ndarray:  # for the root finder: an exact zero is the crossing
+            y, yp = dense(t)
+            return self._indicators(t, y, yp, sided=False)
+
+        found, t_hi, g_hi = self._first_crossing(g, g_new, g_raw)
         if not found:
             return None
         # values rounded at the size of the largest variable can put g back across zero
@@ -242,7 +247,7 @@ class Run:
             label = f"{info.description} {became}" + (f" at {info.location}" if info.location else "")
         return t_event, label, (k, side)
 
-    def _first_crossing(self, g, g_new) -> tuple[list, float, np.ndarray | None]:
+    def _first_crossing(self, g, g_new, g_raw) -> tuple[list, float, np.ndarray | None]:
         """(crossings, end of the bracket, g there) in the first of SUBSTEPS parts of the step with one.
 
         Looking at interior points of the dense output too finds a relation
@@ -254,7 +259,7 @@ class Run:
         for j in range(1, SUBSTEPS + 1):
             hi = t_new if j == SUBSTEPS else t_old + (t_new - t_old) * j / SUBSTEPS
             g_hi = g_new if j == SUBSTEPS else g(hi)
-            found = locate_events(g, lo, hi, g_lo, g_hi)
+            found = locate_events(g_raw, lo, hi, g_lo, g_hi)
             if found:
                 return found, hi, g_hi
             lo, g_lo = hi, g_hi
