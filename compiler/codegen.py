@@ -370,7 +370,7 @@ def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_
 
 def _constant_in_solved(cy, ey, cp, ep, plan: _Plan) -> bool:
     """Whether F is linear in (y' of the states, algebraic y) with a matrix of parameters only:
-    then one Newton step from any point solves F = 0 for them (`runtime.consistent`)."""
+    then one Newton step from any point solves F = 0 for them (`runtime.projection`)."""
     known = {symbolic.var(v.name) for v in plan.params if v.variability != Variability.DISCRETE}
     differential = set(plan.yp_of.values())
     entries = [e for c, e in zip(cy, ey) if c not in differential] + \

@@ -23,13 +23,14 @@ import time
 import numpy as np
 
 from .base import EVENT_TOL, locate_events
-from .consistent import Consistency
 from .events import EventError, EventHandler
 from .initialization import InitializationError
+from .projection import AlgebraicProjection
 from .stateselect import SWITCH_RATIO, LayoutMap, selection_quality, switch_system
 from .system import DAESystem
 
 PAST_ZERO = 1e-9  # an event is handled where its indicator is past zero by this fraction of its bracket value
+EVENT_CONVERGED = 1e-9  # Newton steps, in error weights, at which an event point is consistent
 SUBSTEPS = 4  # parts of a step at whose ends the indicators are checked for sign changes
 
 
@@ -43,10 +44,10 @@ class Run:
         self.t1, self.p, self.u = t1, np.array(p, float), u
         self.recorder = recorder
         self.to_original: LayoutMap | None = None
-        self.consistency: dict[int, Consistency] = {}
         self.events: list[tuple[float, str]] = []
         self.totals: dict[str, int] = {}
         self.time_event: tuple[float, str] | None = None
+        self.zero_sides: tuple[DAESystem, np.ndarray] | None = None  # see `_zero_sides`
         self.solver = make_solver(system, t0, y0, yp0, self._bound(t0), self.p)
         self.handler = EventHandler(system, t0, t1, y0, yp0, self.p, u)
         self.g_old = self._indicators(t0, y0, yp0)
@@ -58,6 +59,7 @@ class Run:
         self.deferred: tuple[float, str] | None = None  # the time event that a refined stretch stops short of
         self.refining = False  # the solver runs up to a located crossing (see `_refine`)
         self.event_seconds = 0.0
+        self.projection: AlgebraicProjection | None = None  # kept while system and p stay (`_projection`)
 
     def _bound(self, t: float) -> float:
         """The solver's t_bound: t1, or the float just before the next time event.
@@ -75,10 +77,33 @@ class Run:
         self.time_event = (float(at), label)
         return float(max(np.nextafter(at, -np.inf), np.nextafter(t, np.inf)))
 
-    def _indicators(self, t, y, yp):
+    def _indicators(self, t, y, yp, sided: bool = True):
+        """The indicators at (t, y, y'), an exact zero replaced by the side its relation is on there.
+
+        A crossing is a sign change from a nonzero value, so an indicator that starts at exactly
+        0 (`x > 0` with x starting at 0) would never cross, and the relation would keep its
+        value from the start however far x moved. At g = 0 a strict relation g < 0 is false and
+        a non-strict one g <= 0 is true, so g takes the tiny positive or negative value that has
+        the relation's value: a sign change is then exactly a change of the relation, and an
+        indicator that stays at 0 (a state at rest) makes no events. (`sided=False` leaves the
+        zeros, for the root finder: regula falsi stalls on a tiny value where g = 0 exactly.)
+        """
         if self.system.indicators is None:
             return None
-        return np.asarray(self.system.indicators(t, y, yp, self.p, self.u(t)), float)
+        g = np.asarray(self.system.indicators(t, y, yp, self.p, self.u(t)), float)
+        if sided and g.size and not np.all(g != 0):
+            zero = g == 0
+            g[zero] = self._zero_sides(g.size)[zero]
+        return g
+
+    def _zero_sides(self, size: int) -> np.ndarray:
+        """Per indicator: +tiny for a strict relation (false at g = 0), -tiny for a non-strict one."""
+        if self.zero_sides is None or self.zero_sides[0] is not self.system or self.zero_sides[1].size != size:
+            infos = self.system.event_indicators
+            tiny = np.finfo(float).tiny
+            sides = [-tiny if k < len(infos) and _non_strict(infos[k].description) else tiny for k in range(size)]
+            self.zero_sides = (self.system, np.array(sides))
+        return self.zero_sides[1]
 
     def stats(self) -> dict[str, int]:
         stats = dict(self.totals)
@@ -137,7 +162,7 @@ class Run:
             return "failed", text
         self._record(dense, t_end)
         if crossing is not None:
-            y, yp = dense(t_end)
+            y, yp = self._consistent(dense)(t_end)
             self.switched = crossing[2]
             return self._event(t_end, y, yp, crossing[1])
         if solver.status != "finished" or solver.t >= self.t1:
@@ -194,14 +219,26 @@ class Run:
             y, yp = dense(t)
             return self._indicators(t, y, yp)
 
-        found, t_hi, g_hi = self._first_crossing(g, g_new)
+        def g_raw(t: float) -> np.ndarray:  # for the root finder: an exact zero is the crossing
+            y, yp = dense(t)
+            return self._indicators(t, y, yp, sided=False)
+
+        found, t_hi, g_hi = self._first_crossing(g, g_new, g_raw)
         if not found:
             return None
         # values rounded at the size of the largest variable can put g back across zero
         rounding = 8 * np.finfo(float).eps * float(np.max(np.abs(dense(found[0][0])[0]), initial=0.0))
-        t_event, k = _past_zero(g, found[0][0], found[0][1], t_hi, g_hi, rounding)
+        # past zero at the consistent point the event restarts from, not on the interpolant: an
+        # indicator of an interpolated algebraic variable can be on the new side there and back on
+        # the old one once the variable is recomputed, and the relation would keep its old value
+        point = self._consistent(dense)
+
+        def g_consistent(t: float) -> np.ndarray:
+            return self._indicators(t, *point(t))
+
+        t_event, k = _past_zero(g_consistent, found[0][0], found[0][1], t_hi, g_hi, rounding)
         # relations are stored as a < b with g = a - b, so g < 0 after the crossing makes them true
-        side = np.sign(g(t_event)[k])
+        side = np.sign(g_consistent(t_event)[k])
         became = "became true" if side < 0 else "became false"
         info = self.system.event_indicators[k] if k < len(self.system.event_indicators) else None
         if info is None:
@@ -210,7 +247,7 @@ class Run:
             label = f"{info.description} {became}" + (f" at {info.location}" if info.location else "")
         return t_event, label, (k, side)
 
-    def _first_crossing(self, g, g_new) -> tuple[list, float, np.ndarray | None]:
+    def _first_crossing(self, g, g_new, g_raw) -> tuple[list, float, np.ndarray | None]:
         """(crossings, end of the bracket, g there) in the first of SUBSTEPS parts of the step with one.
 
         Looking at interior points of the dense output too finds a relation
@@ -222,33 +259,38 @@ class Run:
         for j in range(1, SUBSTEPS + 1):
             hi = t_new if j == SUBSTEPS else t_old + (t_new - t_old) * j / SUBSTEPS
             g_hi = g_new if j == SUBSTEPS else g(hi)
-            found = locate_events(g, lo, hi, g_lo, g_hi)
+            found = locate_events(g_raw, lo, hi, g_lo, g_hi)
             if found:
                 return found, hi, g_hi
             lo, g_lo = hi, g_hi
         return [], t_new, None
 
+    def _projection(self) -> AlgebraicProjection:
+        """The projection of the current system and p; its factorization carries over between steps."""
+        if self.projection is None or not self.projection.serves(self.system, self.p):
+            self.projection = AlgebraicProjection(self.system, self.p, self.u, self.solver.scale)
+        self.projection.scale = self.solver.scale  # error weights of the solver running now
+        return self.projection
+
+    def _consistent(self, dense):
+        """t -> (y, y') of the dense output with the algebraic variables solved (`projection`) to
+        rounding level: an event point is decided by margins far below the tolerance."""
+        projection = AlgebraicProjection(self.system, self.p, self.u, self.solver.scale, EVENT_CONVERGED)
+        if not projection.needed:
+            return dense
+        return lambda t: projection.point(float(t), *dense(t))
+
     def _record(self, dense, t_end: float) -> None:
-        p, convert = self.p, self.to_original
-        consistency = self._consistency()
+        """Record the output times up to t_end, each made consistent (`projection`)."""
+        projection = self._projection()
+        convert, p = self.to_original, self.p
 
-        def consistent(ts):  # y' and algebraics solved at the output times, in the system that stepped
-            ts = np.atleast_1d(ts)
-            return consistency.columns_at(ts, *dense(ts), p, self.u)
-
-        if convert is None:
-            self.recorder.record_step(consistent, t_end, p)
-        else:
-            def mapped(ts):
-                return convert.apply(*consistent(ts), ts, p, self.u)
-            self.recorder.record_step(mapped, t_end, p)
-
-    def _consistency(self) -> Consistency:
-        """The output-point solver of the current system (one per system: it keeps its LU)."""
-        key = id(self.system)
-        if key not in self.consistency:
-            self.consistency[key] = Consistency(self.system, self.solver.atol)
-        return self.consistency[key]
+        def consistent(ts):
+            y, yp = dense(ts)
+            if projection.needed:
+                y, yp = projection.points(ts, y, yp)
+            return (y, yp) if convert is None else convert.apply(y, yp, ts, p, self.u)
+        self.recorder.record_step(consistent, t_end, p)
 
     def _event(self, t, y, yp, cause: str):
         start = time.perf_counter()
@@ -337,6 +379,11 @@ class Run:
         same = list(new.names) == list(self.original.names)
         self.to_original = None if same else LayoutMap.between(new, self.original)
         self._restart(new, t, y, yp)
+
+
+def _non_strict(description: str) -> bool:
+    """Whether the relation as written (`EventIndicator.description`) is <= or >=."""
+    return "<=" in description or ">=" in description
 
 
 def _past_zero(g, t_event: float, k: int, t_end: float, g_new, rounding: float) -> tuple[float, int]:

@@ -144,7 +144,7 @@ class DAESystem:
     """Optional: the same for each row of `init_residual`."""
     consistent_linear: bool = False
     """F is linear in (y' of the differential components, algebraic y) with a constant matrix
-    (parameters only): one Newton step makes an output point consistent (`runtime.consistent`)."""
+    (parameters only): one Newton step makes an output point consistent (`runtime.projection`)."""
     simplified: DAESystem | None = None
     """The same system with every `homotopy(actual, simplified)` replaced by its simplified
     argument (same y, y', p and rows), or None when the model has no homotopy. Consistent

@@ -1,5 +1,5 @@
 """Output points are consistent: y' and algebraics solved from F = 0 with the states held
-(runtime/consistent.py), so relations between them hold to round-off even with long steps."""
+(runtime/projection.py), so relations between them hold to round-off even with long steps."""
 
 from __future__ import annotations
 
@@ -32,5 +32,6 @@ def test_an_implicit_algebraic_is_solved_at_output_times(solver):
     model = _load("Nonlinear")
     assert not model.system.consistent_linear
     r = model.simulate(stop=3, solver=solver, rtol=1e-4, points=301)
-    # Newton stops at updates below 1e-10 of |z|: the relation holds to ~1e-11 (interpolation: ~1e-5)
-    np.testing.assert_allclose(r["z"] + 0.1 * np.sin(r["z"]), r["x"], rtol=0, atol=1e-9)
+    # Newton stops at updates of 1e-3 of the error weights (rtol*|z| + atol ~ 1e-4): the relation
+    # holds to ~1e-7 and better, where the interpolated z is off by ~1e-5
+    np.testing.assert_allclose(r["z"] + 0.1 * np.sin(r["z"]), r["x"], rtol=0, atol=1e-7)
