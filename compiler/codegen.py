@@ -190,7 +190,13 @@ def solver_system(structured: StructuredDAE) -> StructuredDAE:
 
 
 def _monitored(structured: StructuredDAE) -> tuple[set, set]:
-    """Rows and candidate symbols of the state-selection groups watched at run time."""
+    """Rows of the state-selection groups watched at run time, and every unknown in them.
+
+    Nothing in those rows is substituted, so the run-time test of a choice (the conditioning
+    of d rows / d candidates) reads the same matrix the structure stage chose from; with
+    closed-form values substituted it would judge other, total derivatives and keep asking
+    for a choice the structure stage does not change.
+    """
     context = structured.selection_context
     rows, symbols = set(), set()
     unknown = _unknown_symbols(context)
@@ -198,6 +204,8 @@ def _monitored(structured: StructuredDAE) -> tuple[set, set]:
         if not _constant_block(structured, group, context, unknown):
             rows.update(group.eqs)
             symbols.update(context.space.symbols[v] for v in group.candidates)
+            for row in group.eqs:
+                symbols.update(structured.equations[row].residual.free_symbols & unknown)
     return rows, symbols
 
 
