@@ -147,8 +147,7 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
             _refine_function(structured, plan, printer),
             _param_update_function(plan, printer),
             event_source(structured, plan, _function, events),
-            _function("relation_values", [se.Piecewise((1.0, r), (0.0, True)) for r in events.frozen],
-                      Printer(plan.code)),
+            _relation_values_function(events.frozen, plan),
             _metadata(structured, plan, len(events.frozen)),
             MAKE_SYSTEM,
         ]
@@ -159,6 +158,15 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
     system = namespace["make_system"](source)
     system.reselect = reselector(lambda: full)
     return CompiledModel(source, system, full, generated=structured)
+
+
+def _relation_values_function(frozen, plan: _Plan) -> str:
+    """`relation_values(t, y, yp, p, u, initial=False)`: the values (1.0 or 0.0) of the held relations
+    and `initial()` calls at a point; the runtime passes initial=True during the initialization."""
+    calls = {r: "initial" for r in frozen if isinstance(r, se.FunctionSymbol)}  # printed `(initial > 0.5)`
+    values = [r if r in calls else se.Piecewise((1.0, r), (0.0, True)) for r in frozen]
+    source = _function("relation_values", values, Printer(plan.code, frozen=calls))
+    return source.replace("def relation_values(t, y, yp, p, u):", "def relation_values(t, y, yp, p, u, initial=False):")
 
 
 def reselector(get_structured):

@@ -61,7 +61,9 @@ class EventPlan:
     frozen: tuple = ()
     """Relations of the equations that change only at events: between events the generated
     residual reads their value (1.0 or 0.0) from p instead of evaluating them, so a solver
-    step never sees a discontinuity (Modelica's relation semantics, §8.5)."""
+    step never sees a discontinuity (Modelica's relation semantics, §8.5). The `initial()`
+    calls of the equations and initial equations are held the same way (true during the
+    initialization, false after it)."""
 
 
 def _relations(expr, found: list) -> None:
@@ -88,6 +90,16 @@ def _is_smooth(expr) -> bool:
 
 def _is_no_event(expr) -> bool:
     return isinstance(expr, se.FunctionSymbol) and expr.get_name() == "noEvent"
+
+
+def _initial_calls(expr, found: dict) -> None:
+    """Add the `initial()` calls in `expr` to `found` (a dict used as an ordered set)."""
+    if isinstance(expr, se.FunctionSymbol) and expr.get_name() == "initial":
+        found.setdefault(expr, None)
+        return
+    for arg in getattr(expr, "args", ()):
+        if isinstance(arg, se.Basic):
+            _initial_calls(arg, found)
 
 
 def _samples(expr, found: list) -> None:
@@ -137,6 +149,10 @@ def plan_events(structured, known: set, descriptions: dict | None = None) -> Eve
             _classify(relation, where, known, indicators, time_events, description)
             if number < n_equations and not relation.free_symbols <= known:
                 frozen.setdefault(relation, None)
+        if number < n_equations:
+            _initial_calls(expr, frozen)
+    for eq in structured.init.equations:  # initial() there is true: held, so the code reads it from p
+        _initial_calls(eq.residual, frozen)
     return EventPlan(tuple(indicators.values()), tuple(time_events.values()), tuple(branches), tuple(frozen))
 
 

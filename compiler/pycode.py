@@ -74,7 +74,7 @@ class Printer:
         self.calls = calls or {}
         """Uninterpreted function name -> generated Python function name."""
         self.frozen = frozen or {}
-        """Relation -> code of its value held since the last event (e.g. `p[12]`)."""
+        """Relation (or `initial()` call) -> code of its value held since the last event (e.g. `p[12]`)."""
 
     def __call__(self, expr) -> str:
         return self.print(expr)
@@ -172,6 +172,8 @@ class Printer:
         return f"(not {self.print(expr.args[0])})"
 
     def _FunctionSymbol(self, expr) -> str:
+        if expr in self.frozen:  # initial(): held like a relation
+            return f"({self.frozen[expr]} > 0.5)"
         name = expr.get_name()
         if name in TRANSPARENT:
             return self.print(expr.args[TRANSPARENT[name]])
