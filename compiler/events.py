@@ -10,6 +10,9 @@
   exactly, with no root finding; so are the instants of `sample(start,
   interval)`.
 - `when` branches keep their Modelica priority (`elsewhen` after `when`).
+- `initial()` in an equation or initial equation is held like a relation
+  (`EventPlan.frozen`): the runtime sets it true for the initialization
+  and false from the initial event on.
 """
 
 from __future__ import annotations
