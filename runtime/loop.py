@@ -30,6 +30,8 @@ from .stateselect import SWITCH_RATIO, LayoutMap, selection_quality, switch_syst
 from .system import DAESystem
 
 PAST_ZERO = 1e-9  # an event is handled where its indicator is past zero by this fraction of its bracket value
+FUTILE_FACTOR = 0.5  # after a reselection that kept the choice, retry below this times its quality
+FUTILE_STEPS = 10  # ... or after this many steps
 EVENT_CONVERGED = 1e-9  # Newton steps, in error weights, at which an event point is consistent
 SUBSTEPS = 4  # parts of a step at whose ends the indicators are checked for sign changes
 
@@ -44,6 +46,11 @@ class Run:
         self.t1, self.p, self.u = t1, np.array(p, float), u
         self.recorder = recorder
         self.to_original: LayoutMap | None = None
+        self.futile_quality = 0.0
+        """Selection quality at the last reselection that kept the choice: asking again is only
+        worth it once the quality has fallen well below it (`FUTILE_FACTOR`) or after
+        `FUTILE_STEPS` steps (each reselection redoes the dummy-derivative choice)."""
+        self.steps_since_futile = 0
         self.events: list[tuple[float, str]] = []
         self.totals: dict[str, int] = {}
         self.time_event: tuple[float, str] | None = None
@@ -369,11 +376,16 @@ class Run:
         if not system.state_groups or system.reselect is None:
             return
         t = solver.t
-        if selection_quality(system, t, solver.y, solver.yp, self.p, self.u(t)) >= SWITCH_RATIO:
+        quality = selection_quality(system, t, solver.y, solver.yp, self.p, self.u(t))
+        self.steps_since_futile += 1
+        if quality >= SWITCH_RATIO or (quality >= FUTILE_FACTOR * self.futile_quality
+                                       and self.steps_since_futile < FUTILE_STEPS):
             return
         switched = switch_system(system, t, solver.y, solver.yp, self.p, self.u(t))
-        if switched is None:
+        if switched is None:  # the structure stage keeps its choice here (stateSelect priorities)
+            self.futile_quality, self.steps_since_futile = quality, 0
             return
+        self.futile_quality = 0.0
         new, y, yp = switched
         self.switches += 1
         same = list(new.names) == list(self.original.names)

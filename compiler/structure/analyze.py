@@ -67,13 +67,16 @@ class SelectionContext:
     priority: list
 
 
-def _with_selection(context: SelectionContext, values: dict) -> StructuredDAE:
-    """The index-1 system with dummies chosen by the Jacobian at `values` (symbol -> float)."""
+def _with_selection(context: SelectionContext, values: dict, unless: tuple | None = None) -> StructuredDAE | None:
+    """The index-1 system with dummies chosen by the Jacobian at `values` (symbol -> float);
+    None when the dummies chosen are `unless` (the sorting and initial problem are not redone)."""
     flat, aliases, space, reduction, equations = (context.flat, context.aliases, context.space,
                                                   context.reduction, list(context.equations))
     selection = dummy.select_dummy_derivatives(
         reduction, jacobian=reassemble.numeric_jacobian(equations, space, values), priority=context.priority)
     layout = reassemble.layout(space, reduction, selection)
+    if layout.dummy_derivatives == unless:
+        return None
     blocks, torn = _sort_and_tear(equations, layout, space)
     initial = init.initial_problem(flat, aliases, layout, space)
     return StructuredDAE(
@@ -97,10 +100,7 @@ def reselect(structured: StructuredDAE, values: dict[str, float]) -> StructuredD
     context = structured.selection_context
     point = {symbol: values.get(symbol.name, 0.0) for symbol in context.space.symbols}
     point.update({symbol: values.get(symbol.name, 0.0) for symbol in context.space.known})
-    candidate = _with_selection(context, point)
-    if candidate.layout.dummy_derivatives == structured.layout.dummy_derivatives:
-        return None
-    return candidate
+    return _with_selection(context, point, unless=structured.layout.dummy_derivatives)
 
 
 def _index(reduction, aliases) -> int:
@@ -189,11 +189,12 @@ def _matching(system_graph, equations, solve_for):
 
 
 def _linear_block(block, equations, solve_for) -> bool:
-    symbols = [solve_for[v] for v in block.vars]
+    """Whether every equation of the block is linear in the block's unknowns."""
+    symbols = {solve_for[v] for v in block.vars}
     for e in block.eqs:
         residual = equations[e].residual
-        for s in symbols:
-            if partial_derivative(residual, s).free_symbols & set(symbols):
+        for s in residual.free_symbols & symbols:  # an absent unknown has derivative 0
+            if partial_derivative(residual, s).free_symbols & symbols:
                 return False
     return True
 
