@@ -65,7 +65,12 @@ class ShapePrinter(Printer):
         super().__init__(self._symbol_slot, {}, {})
         self.base = base
         self._memo: dict = {}
-        """Text of the subexpressions of the current expression, leaves marked with their identity."""
+        """Text of every subexpression printed so far, leaves marked with their identity. The text of
+        a subexpression does not depend on where it occurs, so the memo serves all expressions of a
+        `group_by_shape` call: closed-form values substituted into many outputs and Jacobian entries
+        repeat whole subtrees, each printed once."""
+        self._keys: dict = {}
+        """Subexpression -> its sort key (`_key`), memoised like the text."""
 
     def shape(self, expr) -> tuple[str, tuple]:
         """(shape text, leaves in slot order) of `expr`.
@@ -80,7 +85,6 @@ class ShapePrinter(Printer):
             match = _LEAF.fullmatch(self.base.names(expr.name))
             if match is not None:
                 return "{0}", ((match[1], int(match[2])),)
-        self._memo = {}
         text = self._text(expr)
         leaves: list[tuple[str, int]] = []
         slots: dict[tuple[str, int], str] = {}
@@ -112,7 +116,7 @@ class ShapePrinter(Printer):
         return super().print(expr)
 
     def _text(self, expr) -> str:
-        """`print(expr)`, memoised for the current expression."""
+        """`print(expr)`, memoised."""
         text = self._memo.get(expr)
         if text is None:
             text = self._memo[expr] = self.print(expr)
@@ -120,7 +124,10 @@ class ShapePrinter(Printer):
 
     def _key(self, expr) -> str:
         """Sort key of a commutative argument: its text with every leaf reduced to its kind."""
-        return _IDENTITY.sub("\x02", self._text(expr))
+        key = self._keys.get(expr)
+        if key is None:
+            key = self._keys[expr] = _IDENTITY.sub("\x02", self._text(expr))
+        return key
 
     def _ordered(self, args) -> list:
         """Commutative arguments sorted by their text with anonymous leaves (numbers first, as printed):
