@@ -3,8 +3,8 @@
     python benchmarks/codegen_speed.py [N ...]      (default: 100 1000)
 
 The structure stage runs once per N (untimed); `generate` then runs `REPEATS`
-times and every stage reports its best time (the least disturbed by other load
-on the machine), as does the total. Stages are the module-level steps
+times and every stage reports its best CPU time (`time.process_time`: the least
+disturbed by other load on the machine), as does the total (also in wall seconds). Stages are the module-level steps
 `generate` calls, timed by wrapping them in `codegen`'s namespace; a step
 called inside another (`_function` under `_outputs_function`) counts for the
 outer one only, so the stages add up to about the total.
@@ -53,36 +53,37 @@ class StageTimer:
         @functools.wraps(fn)
         def timed(*args, **kwargs):
             self._depth += 1
-            started = time.perf_counter()
+            started = time.process_time()
             try:
                 return fn(*args, **kwargs)
             finally:
                 self._depth -= 1
                 if self._depth == 0:
                     label = name if name != "_function" else f"_function({args[0]})"
-                    self.seconds[label] = self.seconds.get(label, 0.0) + time.perf_counter() - started
+                    self.seconds[label] = self.seconds.get(label, 0.0) + time.process_time() - started
         return timed
 
 
-def stage_seconds(structured) -> tuple[dict[str, float], float]:
-    """(best seconds per stage, best total seconds) of `REPEATS` runs of `generate(structured)`."""
+def stage_seconds(structured) -> tuple[dict[str, float], float, float]:
+    """(best CPU seconds per stage, best total CPU seconds, best total wall seconds) of `REPEATS`
+    runs of `generate(structured)`."""
     from mphlang.compiler import codegen
 
     best: dict[str, float] = {}
-    best_total = float("inf")
+    best_total = best_wall = float("inf")
     for _ in range(REPEATS):
         with StageTimer(codegen) as timer:
-            started = time.perf_counter()
+            started, started_wall = time.process_time(), time.perf_counter()
             codegen.generate(structured)
-            total = time.perf_counter() - started
-        best_total = min(best_total, total)
+            total, wall = time.process_time() - started, time.perf_counter() - started_wall
+        best_total, best_wall = min(best_total, total), min(best_wall, wall)
         for label, seconds in timer.seconds.items():
             best[label] = min(best.get(label, float("inf")), seconds)
-    return best, best_total
+    return best, best_total, best_wall
 
 
-def report(n: int, stages: dict[str, float], total: float) -> None:
-    print(f"N = {n}: generate {total:.3f} s (best of {REPEATS})")
+def report(n: int, stages: dict[str, float], total: float, wall: float) -> None:
+    print(f"N = {n}: generate {total:.3f} s CPU, {wall:.3f} s wall (best of {REPEATS}); CPU seconds per stage:")
     for label, seconds in sorted(stages.items(), key=lambda item: -item[1]):
         print(f"  {label:<32} {seconds:8.3f} s")
     print(f"  {'(not in a stage)':<32} {max(0.0, total - sum(stages.values())):8.3f} s")

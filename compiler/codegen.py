@@ -135,16 +135,17 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
     offset = len(plan.params)
     printer = Printer(plan.code, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
     residuals = [eq.residual for eq in structured.equations] + list(plan.links)
+    derivatives: dict = {}  # (residual, symbol) -> derivative, from the Jacobian for refine_start
     try:
         parts = [
             PRELUDE + "import json\n",
             _function("residual", residuals, printer),
-            _jacobian_function("jacobian", residuals, plan, printer),
+            _jacobian_function("jacobian", residuals, plan, printer, derivatives=derivatives),
             _outputs_function(structured, plan, printer),
             _init_functions(structured, plan, printer),
             _simplified_functions(structured, plan, printer),
             _start_function(structured, plan, printer),
-            _refine_function(structured, plan, printer),
+            _refine_function(structured, plan, printer, derivatives),
             _param_update_function(plan, printer),
             event_source(structured, plan, _function, events),
             _function("relation_values", [se.Piecewise((1.0, r), (0.0, True)) for r in events.frozen],
@@ -324,26 +325,36 @@ def _guarded(body: list[str], fallback: str) -> list[str]:
             "    except (ZeroDivisionError, ValueError, OverflowError):", f"        return {fallback}"]
 
 
-def _jacobian_entries(residuals, rows_of, column):
-    """((row, col) pattern, derivative expressions) of dF/d(symbols mapped by `column`)."""
-    rows, cols, exprs = [], [], []
+def _jacobian_entries(residuals, rows_of, columns, derivatives: dict | None = None):
+    """Per column map of `columns`: ((rows, cols) pattern, derivative expressions) of dF/d(the
+    symbols it maps), entries by residual, then by symbol name. Each residual's incident symbols
+    are differentiated in one `symbolic.partials` call; `derivatives` collects every
+    (residual, symbol) -> derivative for later users (`_refine_function`)."""
+    entries = [([], [], []) for _ in columns]
     for i, residual in enumerate(residuals):
+        incident = []
         for symbol in sorted(residual.free_symbols, key=lambda s: s.name):
-            j = column(symbol)
-            if j is None:
-                continue
-            derivative = symbolic.differentiate(residual, symbol)
+            for k, column in enumerate(columns):
+                j = column(symbol)
+                if j is not None:
+                    incident.append((k, j, symbol))
+                    break
+        for (k, j, symbol), derivative in zip(incident, symbolic.partials(residual, [s for _, _, s in incident])):
+            if derivatives is not None:
+                derivatives[residual, symbol] = derivative
             if derivative == 0:
                 continue
+            rows, cols, exprs = entries[k]
             rows.append(rows_of(i))
             cols.append(j)
             exprs.append(derivative)
-    return rows, cols, exprs
+    return entries
 
 
-def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_offset: int = 0) -> str:
-    ry, cy, ey = _jacobian_entries(residuals, lambda i: i + row_offset, plan.y_columns.get)
-    rp, cp, ep = _jacobian_entries(residuals, lambda i: i + row_offset, plan.yp_of.get)
+def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_offset: int = 0,
+                       derivatives: dict | None = None) -> str:
+    (ry, cy, ey), (rp, cp, ep) = _jacobian_entries(residuals, lambda i: i + row_offset,
+                                                   (plan.y_columns.get, plan.yp_of.get), derivatives)
     table = IndexTable(f"_{name.upper()}_IX")
     body = _vector_body(ey + ep, "_v", printer, table)
     if body is None:
@@ -457,7 +468,7 @@ def _start_function(structured: StructuredDAE, plan: _Plan, printer: Printer) ->
                       f"    return np.array([{items}], dtype=float)"])
 
 
-def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
+def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer, derivatives: dict | None = None) -> str:
     """refine_start(t, y, yp, p, u): better Newton guesses by one pass along the BLT.
 
     Each block of one equation that is linear in its variable (coefficient
@@ -473,7 +484,9 @@ def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -
             continue
         residual = structured.equations[block.eqs[0]].residual
         symbol = solved[block.vars[0]]
-        coefficient = symbolic.differentiate(residual, symbol)
+        coefficient = (derivatives or {}).get((residual, symbol))
+        if coefficient is None:
+            coefficient = symbolic.differentiate(residual, symbol)
         if coefficient == 0 or not coefficient.free_symbols.isdisjoint(unknowns):
             continue
         target = plan.code(symbol.name)

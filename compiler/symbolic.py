@@ -164,6 +164,16 @@ def differentiate(expr: se.Basic, symbol: se.Symbol) -> se.Basic:
     return collapse_piecewise(result.xreplace(held) if held else result)
 
 
+def partials(expr: se.Basic, symbols) -> list:
+    """`[differentiate(expr, s) for s in symbols]`, with the calls of `expr` inspected (and
+    rewritten) once for all symbols: that scan costs more than the derivatives themselves."""
+    if not any(_needs_rewrite(f) for f in expr.atoms(se.Function)):
+        return [collapse_piecewise(expr.diff(symbol)) for symbol in symbols]
+    rewritten, held = _differentiable_form(expr)
+    results = [rewritten.diff(symbol) for symbol in symbols]
+    return [collapse_piecewise(result.xreplace(held) if held else result) for result in results]
+
+
 def collapse_piecewise(expr: se.Basic) -> se.Basic:
     """`expr` with every `Piecewise` whose branches are all equal replaced by that value.
 
