@@ -22,9 +22,11 @@ subexpressions, reading only the elements it uses.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import json
 import linecache
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -124,6 +126,29 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
     With `explicit`, algebraic unknowns solvable in closed form are first
     removed from the system and computed as outputs (`eliminate_explicit`).
     """
+    with _cyclic_gc_paused():
+        return _generate(structured, explicit)
+
+
+@contextmanager
+def _cyclic_gc_paused():
+    """Python's cyclic garbage collector off for the duration (reference counting still frees).
+
+    Generation allocates millions of short-lived objects (symengine wrappers, strings, tuples)
+    and creates almost no cycles, yet each allocation burst triggered collections that walk the
+    whole, growing heap: about 10% of code generation for the mass chain at N = 1000 (measured
+    2026-12-12). The previous state is restored, also when generation fails.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
     full = structured
     if explicit:
         structured = solver_system(structured)
