@@ -64,17 +64,34 @@ class EventPlan:
     step never sees a discontinuity (Modelica's relation semantics, §8.5)."""
 
 
+_NO_RELATIONS_BELOW = frozenset({"Symbol", "Dummy", "Integer", "Zero", "One", "NegativeOne", "Rational", "Half",
+                                 "RealDouble", "Pi", "Exp1", "BooleanTrue", "BooleanFalse"})
+"""symengine leaf kinds, skipped without reading their (empty) arguments."""
+_ARITHMETIC = frozenset({"Add", "Mul", "Pow", "Piecewise"})
+"""Kinds that are neither a relation nor a call: only their arguments are searched."""
+
+
 def _relations(expr, found: list) -> None:
-    """Append the relational subexpressions of `expr` that are not inside `noEvent` or `smooth(n >= 1, ...)`."""
-    if isinstance(expr, se.FunctionSymbol) and (expr.get_name() == "noEvent" or _is_smooth(expr)):
-        return
-    if type(expr).__name__ in _RELATIONS:
-        if any(_is_no_event(arg) for arg in expr.args):
-            return  # noEvent(a < b) is stored as noEvent(a) < noEvent(b)
-        found.append(expr)
-    for arg in getattr(expr, "args", ()):
-        if isinstance(arg, se.Basic):
-            _relations(arg, found)
+    """Append the relational subexpressions of `expr` that are not inside `noEvent` or `smooth(n >= 1, ...)`.
+
+    Depth first, arguments left to right (the order of `found` numbers the held relations);
+    iterative, with leaves and arithmetic recognised by their type name, because this scans
+    every equation of the model (a recursive walk was a tenth of code generation).
+    """
+    pending = [expr]
+    while pending:
+        node = pending.pop()
+        kind = type(node).__name__
+        if kind in _NO_RELATIONS_BELOW:
+            continue
+        if kind not in _ARITHMETIC:
+            if isinstance(node, se.FunctionSymbol) and (node.get_name() == "noEvent" or _is_smooth(node)):
+                continue
+            if kind in _RELATIONS:
+                if any(_is_no_event(arg) for arg in node.args):
+                    continue  # noEvent(a < b) is stored as noEvent(a) < noEvent(b)
+                found.append(node)
+        pending.extend(arg for arg in reversed(getattr(node, "args", ())) if isinstance(arg, se.Basic))
 
 
 def _is_smooth(expr) -> bool:
