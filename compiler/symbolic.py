@@ -96,8 +96,20 @@ def _homotopy_calls(expr: se.Basic) -> list:
 
 
 def has_homotopy(expr: se.Basic) -> bool:
-    """Whether `expr` calls `homotopy`."""
-    return bool(_homotopy_calls(expr))
+    """Whether `expr` calls `homotopy` (an iterative walk that stops at the first call: code
+    generation asks this of every residual)."""
+    if not hasattr(expr, "atoms"):
+        return False
+    pending = [expr]
+    while pending:
+        node = pending.pop()
+        kind = type(node).__name__
+        if kind in _LEAF_KINDS:
+            continue
+        if kind not in _ARITHMETIC_KINDS and function_name(node) == "homotopy":
+            return True
+        pending.extend(node.args)
+    return False
 
 
 def homotopy_simplified(expr: se.Basic) -> se.Basic:
@@ -157,7 +169,7 @@ def differentiate(expr: se.Basic, symbol: se.Symbol) -> se.Basic:
     §3.7.1 defines them so); `sign`, `floor`, `ceil` and event functions have
     derivative 0; `noEvent(e)`, `smooth(n, e)` and `homotopy(e, s)` are `e`.
     """
-    if not any(_needs_rewrite(f) for f in expr.atoms(se.Function)):
+    if not _has_rewritable_call(expr):
         return collapse_piecewise(expr.diff(symbol))
     rewritten, held = _differentiable_form(expr)
     result = rewritten.diff(symbol)
@@ -167,7 +179,7 @@ def differentiate(expr: se.Basic, symbol: se.Symbol) -> se.Basic:
 def partials(expr: se.Basic, symbols) -> list:
     """`[differentiate(expr, s) for s in symbols]`, with the calls of `expr` inspected (and
     rewritten) once for all symbols: that scan costs more than the derivatives themselves."""
-    if not any(_needs_rewrite(f) for f in expr.atoms(se.Function)):
+    if not _has_rewritable_call(expr):
         return [collapse_piecewise(expr.diff(symbol)) for symbol in symbols]
     rewritten, held = _differentiable_form(expr)
     results = [rewritten.diff(symbol) for symbol in symbols]
@@ -200,6 +212,28 @@ _NON_SMOOTH = ("Abs", "Max", "Min", "sign", "floor", "ceiling")
 
 def _needs_rewrite(function) -> bool:
     return type(function).__name__ in _NON_SMOOTH or isinstance(function, se.FunctionSymbol)
+
+
+_LEAF_KINDS = frozenset({"Symbol", "Dummy", "Integer", "Zero", "One", "NegativeOne", "Rational", "Half",
+                         "RealDouble"})
+_ARITHMETIC_KINDS = frozenset({"Add", "Mul", "Pow"})
+"""Kinds that are no `se.Function`: searched (arithmetic) or skipped (leaves) without an isinstance test."""
+
+
+def _has_rewritable_call(expr) -> bool:
+    """`any(_needs_rewrite(f) for f in expr.atoms(se.Function))`, by an iterative walk that stops
+    at the first such call: symengine's `atoms` builds a set per node, which made this test
+    most of the cost of a derivative."""
+    pending = [expr]
+    while pending:
+        node = pending.pop()
+        kind = type(node).__name__
+        if kind in _LEAF_KINDS:
+            continue
+        if kind not in _ARITHMETIC_KINDS and isinstance(node, se.Function) and _needs_rewrite(node):
+            return True
+        pending.extend(node.args)
+    return False
 
 
 def _differentiable_form(expr):

@@ -51,3 +51,12 @@ def test_partials_match_differentiate():
     for expr in expressions:
         symbols = sorted(expr.free_symbols, key=lambda s: s.name)
         assert symbolic.partials(expr, symbols) == [symbolic.differentiate(expr, s) for s in symbols], expr
+
+
+def test_fast_call_tests_match_atoms():
+    homotopy = symbolic.function("homotopy")
+    expressions = [*_expressions(), se.Abs(x - y) * z, se.sign(x) + 1, homotopy(x * y, x) + z, x + homotopy(y, 0) ** 2]
+    for expr in expressions:
+        calls = expr.atoms(se.Function)
+        assert symbolic._has_rewritable_call(expr) == any(symbolic._needs_rewrite(f) for f in calls), expr
+        assert symbolic.has_homotopy(expr) == any(symbolic.function_name(f) == "homotopy" for f in calls), expr
