@@ -6,7 +6,7 @@ The structure stage runs once per N (untimed); `generate` then runs `REPEATS`
 times and every stage reports its best CPU time (`time.process_time`: the least
 disturbed by other load on the machine), as does the total (also in wall seconds). Stages are the module-level steps
 `generate` calls, timed by wrapping them in `codegen`'s namespace; a step
-called inside another (`_function` under `_outputs_function`) counts for the
+called inside another (`_function` under `_init_functions`) counts for the
 outer one only, so the stages add up to about the total.
 """
 
@@ -26,7 +26,7 @@ from benchmarks.common import write_model_for_n  # noqa: E402
 REPEATS = 3
 
 STAGES = ("solver_system", "relation_descriptions", "plan_events", "_function", "_jacobian_function",
-          "_outputs_function", "_init_functions", "_simplified_functions", "_start_function",
+          "_outputs", "_init_functions", "_simplified_functions", "_start_function",
           "_refine_function", "_param_update_function", "event_source", "_metadata", "load_source")
 """Names in `compiler.codegen` that `generate` calls; `_function` is reported per generated function."""
 

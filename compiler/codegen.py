@@ -161,12 +161,13 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
     printer = Printer(plan.code, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
     residuals = [eq.residual for eq in structured.equations] + list(plan.links)
     derivatives: dict = {}  # (residual, symbol) -> derivative, from the Jacobian for refine_start
+    outputs = _outputs(structured, plan)  # every flat unknown not in y (aliases, closed-form algebraics)
     try:
         parts = [
             PRELUDE + "import json\n",
             _function("residual", residuals, printer),
             _jacobian_function("jacobian", residuals, plan, printer, derivatives=derivatives),
-            _outputs_function(structured, plan, printer),
+            _function("outputs", outputs[1], printer),
             _init_functions(structured, plan, printer),
             _simplified_functions(structured, plan, printer),
             _start_function(structured, plan, printer),
@@ -175,7 +176,7 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
             event_source(structured, plan, _function, events),
             _function("relation_values", [se.Piecewise((1.0, r), (0.0, True)) for r in events.frozen],
                       Printer(plan.code)),
-            _metadata(structured, plan, len(events.frozen)),
+            _metadata(structured, plan, len(events.frozen), outputs[0]),
             MAKE_SYSTEM,
         ]
     except (UnsupportedExpression, symbolic.NotDifferentiable) as exc:
@@ -419,13 +420,9 @@ def _json_literal(data) -> str:
     return f"json.loads({json.dumps(data, separators=(',', ':'))!r})"
 
 
-def _outputs_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
-    """Every flat unknown not in y (aliases, closed-form algebraics), so results show every name."""
-    return _function("outputs", _outputs(structured, plan)[1], printer)
-
-
 def _outputs(structured: StructuredDAE, plan: _Plan) -> tuple[list[str], list]:
-    """Names and expressions of the outputs, in declaration order."""
+    """Names and expressions of the outputs, in declaration order: every flat unknown not in y
+    (aliases, closed-form algebraics), so results show every name."""
     in_y = {s.name for s in plan.y}
     names, exprs = [], []
     for variable in structured.flat.variables.values():
@@ -535,7 +532,7 @@ def _param_update_function(plan: _Plan, printer: Printer) -> str:
     return "\n".join(lines)
 
 
-def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int) -> str:
+def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int, output_names: list[str]) -> str:
     layout = structured.layout
     defaults = parameter_values(structured.flat)
     p0 = [defaults.get(symbolic.var(v.name), float("nan")) for v in plan.params]
@@ -556,7 +553,7 @@ def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int) -> str:
         "nominal": nominal,
         "fixed": list(structured.init.fixed),
         "input_names": [v.name for v in plan.inputs],
-        "output_names": _outputs(structured, plan)[0],
+        "output_names": output_names,
         "output_signals": [v.name for v in structured.flat.variables.values()
                            if v.top_level and v.causality == "output"],
         "input_defaults": [evaluate(v.start, defaults, 0.0) for v in plan.inputs],

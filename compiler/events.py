@@ -91,7 +91,7 @@ def _relations(expr, found: list) -> None:
                 if any(_is_no_event(arg) for arg in node.args):
                     continue  # noEvent(a < b) is stored as noEvent(a) < noEvent(b)
                 found.append(node)
-        pending.extend(arg for arg in reversed(getattr(node, "args", ())) if isinstance(arg, se.Basic))
+        pending.extend(reversed(getattr(node, "args", ())))  # symengine arguments are all se.Basic
 
 
 def _is_smooth(expr) -> bool:
