@@ -45,8 +45,7 @@ NUMPY_FUNCTIONS = {
 """symengine function class name -> numpy ufunc (elementwise over the group)."""
 
 _LEAF = re.compile(r"(y|yp|p|u)\[(\d+)\]")
-_MARK = re.compile("\x01(y|yp|p|u):(\\d+)\x02")
-"""A leaf as printed before numbering: kind and index between control characters (never in code)."""
+# A leaf is printed before numbering as `\x01kind:index\x02` (control characters are never in code).
 _IDENTITY = re.compile(":\\d+\x02")
 _ARRAY = {"y": "_Y", "yp": "_YP", "p": "_P", "u": "_U"}
 """Leaf kind -> name of the numpy array in the generated function."""
@@ -56,6 +55,24 @@ ARRAYS_LINE = "    _Y = y; _YP = yp; _P = p; _U = u"
 
 class NotVectorizable(Exception):
     """The expression has a part without an elementwise numpy form (a call of a model function)."""
+
+
+def _numbered(text: str) -> tuple[str, tuple]:
+    """`text` with its leaf markers `\x01kind:index\x02` replaced by slots `{k}` numbered in order of
+    first appearance, and the leaves in slot order (a split, cheaper than a regex callback per leaf)."""
+    parts = text.split("\x01")
+    pieces = [parts[0]]
+    leaves: list[tuple[str, int]] = []
+    slots: dict[str, str] = {}
+    for part in parts[1:]:
+        marker, rest = part.split("\x02", 1)
+        slot = slots.get(marker)
+        if slot is None:
+            kind, index = marker.split(":")
+            slot = slots[marker] = f"{{{len(leaves)}}}"
+            leaves.append((kind, int(index)))
+        pieces += (slot, rest)
+    return "".join(pieces), tuple(leaves)
 
 
 class ShapePrinter(Printer):
@@ -85,18 +102,7 @@ class ShapePrinter(Printer):
             match = _LEAF.fullmatch(self.base.names(expr.name))
             if match is not None:
                 return "{0}", ((match[1], int(match[2])),)
-        text = self._text(expr)
-        leaves: list[tuple[str, int]] = []
-        slots: dict[tuple[str, int], str] = {}
-
-        def number(match) -> str:
-            leaf = (match[1], int(match[2]))
-            if leaf not in slots:
-                slots[leaf] = f"{{{len(leaves)}}}"
-                leaves.append(leaf)
-            return slots[leaf]
-
-        return _MARK.sub(number, text), tuple(leaves)
+        return _numbered(self._text(expr))
 
     def _slot(self, code: str) -> str:
         match = _LEAF.fullmatch(code)
@@ -132,8 +138,9 @@ class ShapePrinter(Printer):
     def _ordered(self, args) -> list:
         """Commutative arguments sorted by their text with anonymous leaves (numbers first, as printed):
         instances whose symbols sort differently in symengine get one shape."""
-        numbers = [a for a in args if getattr(a, "is_Number", False)]
-        rest = [a for a in args if not getattr(a, "is_Number", False)]
+        numbers, rest = [], []
+        for a in args:
+            (numbers if a.is_Number else rest).append(a)
         return numbers + sorted(rest, key=self._key)
 
     def _product(self, args) -> str:
@@ -144,7 +151,7 @@ class ShapePrinter(Printer):
         plus, minus = [], []
         for term in self._ordered(expr.args):
             if _is_negative(term):
-                minus.append(self.print(-term))
+                minus.append(self._text(-term))
             else:
                 plus.append(self._text(term))
         text = " + ".join(plus) if plus else "-" + minus.pop(0)
