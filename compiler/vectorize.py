@@ -25,8 +25,6 @@ import json
 import re
 from dataclasses import dataclass, field
 
-import symengine as se
-
 from .pycode import FUNCTIONS, TRANSPARENT, Printer, UnsupportedExpression
 
 MIN_GROUP = 32
@@ -88,6 +86,8 @@ class ShapePrinter(Printer):
         repeat whole subtrees, each printed once."""
         self._keys: dict = {}
         """Subexpression -> its sort key (`_key`), memoised like the text."""
+        self._arithmetic = {"Add": self._Add, "Mul": self._Mul, "Pow": self._Pow, "Symbol": self._Symbol}
+        """Kind -> printing method for the kinds that are no numpy function (same as `Printer.print`)."""
 
     def shape(self, expr) -> tuple[str, tuple]:
         """(shape text, leaves in slot order) of `expr`.
@@ -117,6 +117,9 @@ class ShapePrinter(Printer):
 
     def print(self, expr) -> str:
         kind = type(expr).__name__
+        method = self._arithmetic.get(kind)
+        if method is not None:  # the common kinds, without building a method name per node
+            return method(expr)
         if kind in FUNCTIONS and kind in NUMPY_FUNCTIONS:
             return f"{NUMPY_FUNCTIONS[kind]}({', '.join(self._text(a) for a in expr.args)})"
         return super().print(expr)
@@ -159,21 +162,22 @@ class ShapePrinter(Printer):
 
     def _Mul(self, expr) -> str:
         args = self._ordered(expr.args)
-        if args[0] == -1:
+        if type(args[0]).__name__ == "NegativeOne":  # symengine's -1 (a comparison with -1 sympifies it)
             return "(-" + self._product(args[1:]) + ")"
         return self._product(args)
 
     def _Pow(self, expr) -> str:
         base, exponent = expr.args
-        if base == se.E:
-            return f"np.exp({self.print(exponent)})"
-        if exponent == se.Rational(1, 2):
-            return f"np.sqrt({self.print(base)})"
-        if exponent == -1:
-            return f"(1.0 / {self.print(base)})"
+        kind = type(exponent).__name__  # symengine's singletons by type: comparisons sympify their operand
+        if type(base).__name__ == "Exp1":
+            return f"np.exp({self._text(exponent)})"
+        if kind == "Half":
+            return f"np.sqrt({self._text(base)})"
+        if kind == "NegativeOne":
+            return f"(1.0 / {self._text(base)})"
         if exponent.is_integer and abs(int(exponent)) <= 4:
-            return f"({self.print(base)} ** {int(exponent)})"
-        return f"np.power({self.print(base)}, {self.print(exponent)})"
+            return f"({self._text(base)} ** {int(exponent)})"
+        return f"np.power({self._text(base)}, {self._text(exponent)})"
 
     def _Piecewise(self, expr) -> str:
         args = expr.args
