@@ -86,6 +86,8 @@ class ShapePrinter(Printer):
         repeat whole subtrees, each printed once."""
         self._keys: dict = {}
         """Subexpression -> its sort key (`_key`), memoised like the text."""
+        self._shapes: dict = {}
+        """Expression -> its `shape`, memoised: many expressions occur more than once."""
         self._arithmetic = {"Add": self._Add, "Mul": self._Mul, "Pow": self._Pow, "Symbol": self._Symbol}
         """Kind -> printing method for the kinds that are no numpy function (same as `Printer.print`)."""
 
@@ -102,7 +104,10 @@ class ShapePrinter(Printer):
             match = _LEAF.fullmatch(self.base.names(expr.name))
             if match is not None:
                 return "{0}", ((match[1], int(match[2])),)
-        return _numbered(self._text(expr))
+        shape = self._shapes.get(expr)
+        if shape is None:  # outputs and Jacobian entries repeat whole expressions (f = f_c + f_d and -f)
+            shape = self._shapes[expr] = _numbered(self._text(expr))
+        return shape
 
     def _slot(self, code: str) -> str:
         match = _LEAF.fullmatch(code)
