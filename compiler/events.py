@@ -78,6 +78,8 @@ def _relations(expr, found: list) -> None:
     iterative, with leaves and arithmetic recognised by their type name, because this scans
     every equation of the model (a recursive walk was a tenth of code generation).
     """
+    if "<" not in str(expr):
+        return  # symengine prints both relations with `<` (a > b is b < a), and prints 3x faster than we walk
     pending = [expr]
     while pending:
         node = pending.pop()
