@@ -22,9 +22,11 @@ subexpressions, reading only the elements it uses.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import json
 import linecache
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -124,6 +126,29 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
     With `explicit`, algebraic unknowns solvable in closed form are first
     removed from the system and computed as outputs (`eliminate_explicit`).
     """
+    with _cyclic_gc_paused():
+        return _generate(structured, explicit)
+
+
+@contextmanager
+def _cyclic_gc_paused():
+    """Python's cyclic garbage collector off for the duration (reference counting still frees).
+
+    Generation allocates millions of short-lived objects (symengine wrappers, strings, tuples)
+    and creates almost no cycles, yet each allocation burst triggered collections that walk the
+    whole, growing heap: about 10% of code generation for the mass chain at N = 1000 (measured
+    2026-12-12). The previous state is restored, also when generation fails.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
     full = structured
     if explicit:
         structured = solver_system(structured)
@@ -135,20 +160,22 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
     offset = len(plan.params)
     printer = Printer(plan.code, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
     residuals = [eq.residual for eq in structured.equations] + list(plan.links)
+    derivatives: dict = {}  # (residual, symbol) -> derivative, from the Jacobian for refine_start
+    outputs = _outputs(structured, plan)  # every flat unknown not in y (aliases, closed-form algebraics)
     try:
         parts = [
             PRELUDE + "import json\n",
             _function("residual", residuals, printer),
-            _jacobian_function("jacobian", residuals, plan, printer),
-            _outputs_function(structured, plan, printer),
+            _jacobian_function("jacobian", residuals, plan, printer, derivatives=derivatives),
+            _function("outputs", outputs[1], printer),
             _init_functions(structured, plan, printer),
             _simplified_functions(structured, plan, printer),
             _start_function(structured, plan, printer),
-            _refine_function(structured, plan, printer),
+            _refine_function(structured, plan, printer, derivatives),
             _param_update_function(plan, printer),
             event_source(structured, plan, _function, events),
             _relation_values_function(events.frozen, plan),
-            _metadata(structured, plan, len(events.frozen)),
+            _metadata(structured, plan, len(events.frozen), outputs[0]),
             MAKE_SYSTEM,
         ]
     except (UnsupportedExpression, symbolic.NotDifferentiable) as exc:
@@ -340,26 +367,36 @@ def _guarded(body: list[str], fallback: str) -> list[str]:
             "    except (ZeroDivisionError, ValueError, OverflowError):", f"        return {fallback}"]
 
 
-def _jacobian_entries(residuals, rows_of, column):
-    """((row, col) pattern, derivative expressions) of dF/d(symbols mapped by `column`)."""
-    rows, cols, exprs = [], [], []
+def _jacobian_entries(residuals, rows_of, columns, derivatives: dict | None = None):
+    """Per column map of `columns`: ((rows, cols) pattern, derivative expressions) of dF/d(the
+    symbols it maps), entries by residual, then by symbol name. Each residual's incident symbols
+    are differentiated in one `symbolic.partials` call; `derivatives` collects every
+    (residual, symbol) -> derivative for later users (`_refine_function`)."""
+    entries = [([], [], []) for _ in columns]
     for i, residual in enumerate(residuals):
+        incident = []
         for symbol in sorted(residual.free_symbols, key=lambda s: s.name):
-            j = column(symbol)
-            if j is None:
-                continue
-            derivative = symbolic.differentiate(residual, symbol)
+            for k, column in enumerate(columns):
+                j = column(symbol)
+                if j is not None:
+                    incident.append((k, j, symbol))
+                    break
+        for (k, j, symbol), derivative in zip(incident, symbolic.partials(residual, [s for _, _, s in incident])):
+            if derivatives is not None:
+                derivatives[residual, symbol] = derivative
             if derivative == 0:
                 continue
+            rows, cols, exprs = entries[k]
             rows.append(rows_of(i))
             cols.append(j)
             exprs.append(derivative)
-    return rows, cols, exprs
+    return entries
 
 
-def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_offset: int = 0) -> str:
-    ry, cy, ey = _jacobian_entries(residuals, lambda i: i + row_offset, plan.y_columns.get)
-    rp, cp, ep = _jacobian_entries(residuals, lambda i: i + row_offset, plan.yp_of.get)
+def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_offset: int = 0,
+                       derivatives: dict | None = None) -> str:
+    (ry, cy, ey), (rp, cp, ep) = _jacobian_entries(residuals, lambda i: i + row_offset,
+                                                   (plan.y_columns.get, plan.yp_of.get), derivatives)
     table = IndexTable(f"_{name.upper()}_IX")
     body = _vector_body(ey + ep, "_v", printer, table)
     if body is None:
@@ -399,13 +436,9 @@ def _json_literal(data) -> str:
     return f"json.loads({json.dumps(data, separators=(',', ':'))!r})"
 
 
-def _outputs_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
-    """Every flat unknown not in y (aliases, closed-form algebraics), so results show every name."""
-    return _function("outputs", _outputs(structured, plan)[1], printer)
-
-
 def _outputs(structured: StructuredDAE, plan: _Plan) -> tuple[list[str], list]:
-    """Names and expressions of the outputs, in declaration order."""
+    """Names and expressions of the outputs, in declaration order: every flat unknown not in y
+    (aliases, closed-form algebraics), so results show every name."""
     in_y = {s.name for s in plan.y}
     names, exprs = [], []
     for variable in structured.flat.variables.values():
@@ -473,7 +506,7 @@ def _start_function(structured: StructuredDAE, plan: _Plan, printer: Printer) ->
                       f"    return np.array([{items}], dtype=float)"])
 
 
-def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
+def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer, derivatives: dict | None = None) -> str:
     """refine_start(t, y, yp, p, u): better Newton guesses by one pass along the BLT.
 
     Each block of one equation that is linear in its variable (coefficient
@@ -489,7 +522,9 @@ def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -
             continue
         residual = structured.equations[block.eqs[0]].residual
         symbol = solved[block.vars[0]]
-        coefficient = symbolic.differentiate(residual, symbol)
+        coefficient = (derivatives or {}).get((residual, symbol))
+        if coefficient is None:
+            coefficient = symbolic.differentiate(residual, symbol)
         if coefficient == 0 or not coefficient.free_symbols.isdisjoint(unknowns):
             continue
         target = plan.code(symbol.name)
@@ -513,7 +548,7 @@ def _param_update_function(plan: _Plan, printer: Printer) -> str:
     return "\n".join(lines)
 
 
-def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int) -> str:
+def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int, output_names: list[str]) -> str:
     layout = structured.layout
     defaults = parameter_values(structured.flat)
     p0 = [defaults.get(symbolic.var(v.name), float("nan")) for v in plan.params]
@@ -534,7 +569,7 @@ def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int) -> str:
         "nominal": nominal,
         "fixed": list(structured.init.fixed),
         "input_names": [v.name for v in plan.inputs],
-        "output_names": _outputs(structured, plan)[0],
+        "output_names": output_names,
         "output_signals": [v.name for v in structured.flat.variables.values()
                            if v.top_level and v.causality == "output"],
         "input_defaults": [evaluate(v.start, defaults, 0.0) for v in plan.inputs],

@@ -25,8 +25,6 @@ import json
 import re
 from dataclasses import dataclass, field
 
-import symengine as se
-
 from .pycode import FUNCTIONS, TRANSPARENT, Printer, UnsupportedExpression
 
 MIN_GROUP = 32
@@ -45,8 +43,7 @@ NUMPY_FUNCTIONS = {
 """symengine function class name -> numpy ufunc (elementwise over the group)."""
 
 _LEAF = re.compile(r"(y|yp|p|u)\[(\d+)\]")
-_MARK = re.compile("\x01(y|yp|p|u):(\\d+)\x02")
-"""A leaf as printed before numbering: kind and index between control characters (never in code)."""
+# A leaf is printed before numbering as `\x01kind:index\x02` (control characters are never in code).
 _IDENTITY = re.compile(":\\d+\x02")
 _ARRAY = {"y": "_Y", "yp": "_YP", "p": "_P", "u": "_U"}
 """Leaf kind -> name of the numpy array in the generated function."""
@@ -58,6 +55,24 @@ class NotVectorizable(Exception):
     """The expression has a part without an elementwise numpy form (a call of a model function)."""
 
 
+def _numbered(text: str) -> tuple[str, tuple]:
+    """`text` with its leaf markers `\x01kind:index\x02` replaced by slots `{k}` numbered in order of
+    first appearance, and the leaves in slot order (a split, cheaper than a regex callback per leaf)."""
+    parts = text.split("\x01")
+    pieces = [parts[0]]
+    leaves: list[tuple[str, int]] = []
+    slots: dict[str, str] = {}
+    for part in parts[1:]:
+        marker, rest = part.split("\x02", 1)
+        slot = slots.get(marker)
+        if slot is None:
+            kind, index = marker.split(":")
+            slot = slots[marker] = f"{{{len(leaves)}}}"
+            leaves.append((kind, int(index)))
+        pieces += (slot, rest)
+    return "".join(pieces), tuple(leaves)
+
+
 class ShapePrinter(Printer):
     """Prints numpy code with numbered slots `{k}` for the leaves; records the leaves in order."""
 
@@ -65,7 +80,16 @@ class ShapePrinter(Printer):
         super().__init__(self._symbol_slot, {}, {})
         self.base = base
         self._memo: dict = {}
-        """Text of the subexpressions of the current expression, leaves marked with their identity."""
+        """Text of every subexpression printed so far, leaves marked with their identity. The text of
+        a subexpression does not depend on where it occurs, so the memo serves all expressions of a
+        `group_by_shape` call: closed-form values substituted into many outputs and Jacobian entries
+        repeat whole subtrees, each printed once."""
+        self._keys: dict = {}
+        """Subexpression -> its sort key (`_key`), memoised like the text."""
+        self._shapes: dict = {}
+        """Expression -> its `shape`, memoised: many expressions occur more than once."""
+        self._arithmetic = {"Add": self._Add, "Mul": self._Mul, "Pow": self._Pow, "Symbol": self._Symbol}
+        """Kind -> printing method for the kinds that are no numpy function (same as `Printer.print`)."""
 
     def shape(self, expr) -> tuple[str, tuple]:
         """(shape text, leaves in slot order) of `expr`.
@@ -80,19 +104,10 @@ class ShapePrinter(Printer):
             match = _LEAF.fullmatch(self.base.names(expr.name))
             if match is not None:
                 return "{0}", ((match[1], int(match[2])),)
-        self._memo = {}
-        text = self._text(expr)
-        leaves: list[tuple[str, int]] = []
-        slots: dict[tuple[str, int], str] = {}
-
-        def number(match) -> str:
-            leaf = (match[1], int(match[2]))
-            if leaf not in slots:
-                slots[leaf] = f"{{{len(leaves)}}}"
-                leaves.append(leaf)
-            return slots[leaf]
-
-        return _MARK.sub(number, text), tuple(leaves)
+        shape = self._shapes.get(expr)
+        if shape is None:  # outputs and Jacobian entries repeat whole expressions (f = f_c + f_d and -f)
+            shape = self._shapes[expr] = _numbered(self._text(expr))
+        return shape
 
     def _slot(self, code: str) -> str:
         match = _LEAF.fullmatch(code)
@@ -107,12 +122,15 @@ class ShapePrinter(Printer):
 
     def print(self, expr) -> str:
         kind = type(expr).__name__
+        method = self._arithmetic.get(kind)
+        if method is not None:  # the common kinds, without building a method name per node
+            return method(expr)
         if kind in FUNCTIONS and kind in NUMPY_FUNCTIONS:
             return f"{NUMPY_FUNCTIONS[kind]}({', '.join(self._text(a) for a in expr.args)})"
         return super().print(expr)
 
     def _text(self, expr) -> str:
-        """`print(expr)`, memoised for the current expression."""
+        """`print(expr)`, memoised."""
         text = self._memo.get(expr)
         if text is None:
             text = self._memo[expr] = self.print(expr)
@@ -120,13 +138,17 @@ class ShapePrinter(Printer):
 
     def _key(self, expr) -> str:
         """Sort key of a commutative argument: its text with every leaf reduced to its kind."""
-        return _IDENTITY.sub("\x02", self._text(expr))
+        key = self._keys.get(expr)
+        if key is None:
+            key = self._keys[expr] = _IDENTITY.sub("\x02", self._text(expr))
+        return key
 
     def _ordered(self, args) -> list:
         """Commutative arguments sorted by their text with anonymous leaves (numbers first, as printed):
         instances whose symbols sort differently in symengine get one shape."""
-        numbers = [a for a in args if getattr(a, "is_Number", False)]
-        rest = [a for a in args if not getattr(a, "is_Number", False)]
+        numbers, rest = [], []
+        for a in args:
+            (numbers if a.is_Number else rest).append(a)
         return numbers + sorted(rest, key=self._key)
 
     def _product(self, args) -> str:
@@ -137,7 +159,7 @@ class ShapePrinter(Printer):
         plus, minus = [], []
         for term in self._ordered(expr.args):
             if _is_negative(term):
-                minus.append(self.print(-term))
+                minus.append(self._text(-term))
             else:
                 plus.append(self._text(term))
         text = " + ".join(plus) if plus else "-" + minus.pop(0)
@@ -145,21 +167,22 @@ class ShapePrinter(Printer):
 
     def _Mul(self, expr) -> str:
         args = self._ordered(expr.args)
-        if args[0] == -1:
+        if type(args[0]).__name__ == "NegativeOne":  # symengine's -1 (a comparison with -1 sympifies it)
             return "(-" + self._product(args[1:]) + ")"
         return self._product(args)
 
     def _Pow(self, expr) -> str:
         base, exponent = expr.args
-        if base == se.E:
-            return f"np.exp({self.print(exponent)})"
-        if exponent == se.Rational(1, 2):
-            return f"np.sqrt({self.print(base)})"
-        if exponent == -1:
-            return f"(1.0 / {self.print(base)})"
+        kind = type(exponent).__name__  # symengine's singletons by type: comparisons sympify their operand
+        if type(base).__name__ == "Exp1":
+            return f"np.exp({self._text(exponent)})"
+        if kind == "Half":
+            return f"np.sqrt({self._text(base)})"
+        if kind == "NegativeOne":
+            return f"(1.0 / {self._text(base)})"
         if exponent.is_integer and abs(int(exponent)) <= 4:
-            return f"({self.print(base)} ** {int(exponent)})"
-        return f"np.power({self.print(base)}, {self.print(exponent)})"
+            return f"({self._text(base)} ** {int(exponent)})"
+        return f"np.power({self._text(base)}, {self._text(exponent)})"
 
     def _Piecewise(self, expr) -> str:
         args = expr.args
