@@ -96,20 +96,10 @@ def _homotopy_calls(expr: se.Basic) -> list:
 
 
 def has_homotopy(expr: se.Basic) -> bool:
-    """Whether `expr` calls `homotopy` (an iterative walk that stops at the first call: code
-    generation asks this of every residual)."""
+    """Whether `expr` calls `homotopy` (code generation asks this of every residual)."""
     if not hasattr(expr, "atoms"):
         return False
-    pending = [expr]
-    while pending:
-        node = pending.pop()
-        kind = type(node).__name__
-        if kind in _LEAF_KINDS:
-            continue
-        if kind not in _ARITHMETIC_KINDS and function_name(node) == "homotopy":
-            return True
-        pending.extend(node.args)
-    return False
+    return any_call(expr, lambda node: function_name(node) == "homotopy")
 
 
 def homotopy_simplified(expr: se.Basic) -> se.Basic:
@@ -221,16 +211,21 @@ _ARITHMETIC_KINDS = frozenset({"Add", "Mul", "Pow"})
 
 
 def _has_rewritable_call(expr) -> bool:
-    """`any(_needs_rewrite(f) for f in expr.atoms(se.Function))`, by an iterative walk that stops
-    at the first such call: symengine's `atoms` builds a set per node, which made this test
-    most of the cost of a derivative."""
+    """`any(_needs_rewrite(f) for f in expr.atoms(se.Function))`, without building `atoms`' sets."""
+    return any_call(expr, lambda node: isinstance(node, se.Function) and _needs_rewrite(node))
+
+
+def any_call(expr, predicate) -> bool:
+    """Whether some call (a node that is neither a leaf nor arithmetic) of `expr` satisfies
+    `predicate`: an iterative walk that stops at the first one. symengine's `atoms` builds a
+    set per node, which made such tests most of the cost of a derivative."""
     pending = [expr]
     while pending:
         node = pending.pop()
         kind = type(node).__name__
         if kind in _LEAF_KINDS:
             continue
-        if kind not in _ARITHMETIC_KINDS and isinstance(node, se.Function) and _needs_rewrite(node):
+        if kind not in _ARITHMETIC_KINDS and predicate(node):
             return True
         pending.extend(node.args)
     return False
