@@ -54,7 +54,10 @@ def update_relations(system: DAESystem, t, y, yp, p, u, initial: bool = False) -
         return p
     p = np.array(p, float)
     flag = {"initial": True} if initial and takes_initial(system.relation_values) else {}
-    p[r0:r1] = system.relation_values(t, y, yp, p, u, **flag)
+    # after initialization a relation holds its right limit: at a time event t* = 0.5 the
+    # relation `time > 0.5` is already true for the time that follows (it is false at t* itself)
+    t_after = float(t) if initial else float(np.nextafter(t, np.inf))
+    p[r0:r1] = system.relation_values(t_after, y, yp, p, u, **flag)
     return p
 
 

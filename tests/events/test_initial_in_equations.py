@@ -40,7 +40,7 @@ def test_initial_in_state_and_implicit_equations(solver):
     np.testing.assert_allclose(result["m"], 2.0, rtol=1e-8)  # y + y^3 = 10 during initialization
     np.testing.assert_allclose(y + y ** 3, x, rtol=1e-8)  # y + y^3 = x from t0 on
     assert y[0] == pytest.approx(1.0, rel=1e-8)  # re-settled at the initial event: 1 + 1 = x(0)
-    expected_r = np.where(t > 0.5 + 1e-9, 1.0, 0.0)
+    expected_r = np.where(t > 0.5 - 1e-9, 1.0, 0.0)  # the output at the event instant shows the value after it
     np.testing.assert_array_equal(result["r"], expected_r)
 
 

@@ -73,3 +73,13 @@ def test_check_report_names_the_closed_form_variables():
     assert report["aliases_eliminated"] == 1
     assert sorted(report["closed_form"]) == ["a", "b"] == sorted(report["algebraics"])
     assert "2 solved in closed form, 0 left to the solver" in str(report)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_relations_of_time_alone_are_time_events_and_switch_at_the_instant(solver):
+    r = _load("TimeSwitch").simulate(stop=1, solver=solver, points=21)
+    assert r.stats["time_events"] == 2
+    t = np.asarray(r.t)
+    # `time > 0.5` holds its right limit from the event on: the output at t = 0.5 shows it
+    np.testing.assert_array_equal(r["r"], np.where(t > 0.5 - 1e-12, 1.0, 0.0))
+    np.testing.assert_allclose(r["g"], np.where(t > 0.25 - 1e-12, 1.0, -1.0) * r["x"], rtol=0, atol=1e-12)
