@@ -234,10 +234,7 @@ def _for(node, indent: int, printer, tail: str) -> list[str]:
 
 def _if(node, indent: int, printer, tail: str) -> list[str]:
     pad = INDENT * indent
-    lines = []
-    for k, (cond, body) in enumerate(node.branches):
-        lines.append(f"{pad}{'if' if k == 0 else 'elseif'} {print_expr(cond)} then")
-        lines += _block(body, indent + 1, printer)
+    lines = _branches(node, indent, printer, "if", "elseif")
     if node.else_body:
         lines.append(f"{pad}else")
         lines += _block(node.else_body, indent + 1, printer)
@@ -245,12 +242,17 @@ def _if(node, indent: int, printer, tail: str) -> list[str]:
 
 
 def _when(node, indent: int, printer, tail: str) -> list[str]:
+    return _branches(node, indent, printer, "when", "elsewhen") + [f"{INDENT * indent}end when{tail}"]
+
+
+def _branches(node, indent: int, printer, first: str, other: str) -> list[str]:
+    """`first cond then body`, then `other cond then body` for each further branch."""
     pad = INDENT * indent
     lines = []
     for k, (cond, body) in enumerate(node.branches):
-        lines.append(f"{pad}{'when' if k == 0 else 'elsewhen'} {print_expr(cond)} then")
+        lines.append(f"{pad}{first if k == 0 else other} {print_expr(cond)} then")
         lines += _block(body, indent + 1, printer)
-    return lines + [f"{pad}end when{tail}"]
+    return lines
 
 
 def _print_statement(st, indent: int) -> list[str]:
