@@ -336,8 +336,12 @@ def _vector_body(exprs, target: str, printer: Printer, table: IndexTable) -> lis
     groups, scalar = group_by_shape(exprs, printer)
     if not groups:
         return None
-    constant = [g for g in groups if not exprs[g.positions[0]].free_symbols]
-    varying = [g for g in groups if exprs[g.positions[0]].free_symbols]
+    held_calls = [k for k in printer.frozen if not k.free_symbols]  # initial(): no symbols, yet it changes
+
+    def is_constant(expr) -> bool:
+        return not expr.free_symbols and not any(expr.has(call) for call in held_calls)
+    constant = [g for g in groups if is_constant(exprs[g.positions[0]])]
+    varying = [g for g in groups if not is_constant(exprs[g.positions[0]])]
     statements = [group_statement(group, target, table) for group in varying]
     if constant:  # written once into a module-level template: a copy is cheaper than refilling them
         template = f"{table.prefix}BASE"

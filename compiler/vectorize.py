@@ -212,6 +212,8 @@ class ShapePrinter(Printer):
         return f"np.logical_not({self.print(expr.args[0])})"
 
     def _FunctionSymbol(self, expr) -> str:
+        if expr in self.base.frozen:  # initial(): held in p like a relation
+            return f"({self._slot(self.base.frozen[expr])} > 0.5)"
         name = expr.get_name()
         if name in TRANSPARENT:
             return self.print(expr.args[TRANSPARENT[name]])

@@ -117,3 +117,34 @@ def test_held_relations_and_branches_are_vectorised(tmp_path):
     # the `if` reads its held relation from p; the noEvent branch compares y directly
     assert "np.where((_P[" in residual and "> 0.5)" in residual
     assert "np.sqrt(_Y[" in residual and "np.abs(_Y[" in residual and "np.sin(" in residual
+
+
+INITIAL_ARRAY = """
+model InitialArray "initial() in a for loop over 40 elements: one numpy statement reads it from p"
+  parameter Integer n = 40;
+  Real x[n](each start = 2, each fixed = true);
+  Real y[n](each start = 0);
+  Real z[n];
+equation
+  for i in 1:n loop
+    der(x[i]) = -x[i];
+    y[i] + 0.1 * sin(y[i]) = if initial() then 1 else x[i];
+    der(z[i]) = 0;
+  end for;
+initial equation
+  for i in 1:n loop
+    z[i] = y[i];
+  end for;
+end InitialArray;
+"""
+
+
+def test_initial_in_a_shape_group_is_vectorised_and_held(tmp_path):
+    (tmp_path / "InitialArray.mph").write_text(INITIAL_ARRAY)
+    model = mphlang.load(tmp_path / "InitialArray.mph", "InitialArray")
+    residual = model.system.source.split("def residual", 1)[1].split("def jacobian", 1)[0]
+    assert "np.where((0.0 != (_P[" in residual  # one statement for the 40 equations, initial() from p
+    r = model.simulate(stop=1)
+    y1 = 0.920414720250276  # brentq: y + 0.1 sin y = 1, the value initial() gives the initial equation z = y
+    np.testing.assert_allclose(r["z[7]"], y1, rtol=1e-9)
+    np.testing.assert_allclose(r["y[7]"] + 0.1 * np.sin(r["y[7]"]), r["x[7]"], rtol=0, atol=1e-7)
