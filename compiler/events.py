@@ -101,11 +101,6 @@ def _relations(expr, found: list) -> None:
         pending.extend(reversed(getattr(node, "args", ())))  # symengine arguments are all se.Basic
 
 
-def _may_relate(expr) -> bool:
-    """Whether `expr` can contain a relation (symengine prints both kinds with `<`)."""
-    return isinstance(expr, se.Basic) and bool(expr.free_symbols) and "<" in str(expr)
-
-
 def _is_smooth(expr) -> bool:
     """`smooth(n, e)` with a literal n >= 1: e is continuously differentiable, so its relations
     need no events (Modelica §3.7.4.2 leaves that to the tool); a kink of smooth(0, e) keeps them."""
@@ -153,7 +148,7 @@ def plan_events(structured, known: set, descriptions: dict | None = None) -> Eve
     # a variable of time and parameters only (`r = if time > 0.5 then 1 else 0`) was removed as
     # an alias with a known value: its relations are held and scheduled like the equations'
     sources += [(symbolic.var(name) - alias.value, "") for name, alias in structured.aliases.items()
-                if alias.target is None and name in structured.flat.variables and _may_relate(alias.value)]
+                if alias.target is None and name in structured.flat.variables]
     n_equations = len(sources)
     branches = []
     mapping = alias_mapping(structured) if structured.flat.whens else {}

@@ -90,9 +90,13 @@ class AlgebraicProjection:
         if not (np.all(np.isfinite(r)) and np.all(np.isfinite(dx))):
             return None
         y, yp = y.copy(), yp.copy()
+        self._update(y, yp, dx)
+        return y, yp
+
+    def _update(self, y: np.ndarray, yp: np.ndarray, dx: np.ndarray) -> None:
+        """Apply a Newton step dx = (dz, dx') in place."""
         y[self.algebraic] += dx[:self.algebraic.size]
         yp[self.diff] += dx[self.algebraic.size:]
-        return y, yp
 
     def _factor(self, t: float, y: np.ndarray, yp: np.ndarray) -> bool:
         try:
@@ -139,8 +143,7 @@ class AlgebraicProjection:
             size = float(np.max(np.abs(dx) / weights, initial=0.0))
             if size >= last:  # growing: at the rounding floor, or a matrix that does not fit the point
                 return ("converged" if last <= CONVERGED else "diverged"), y, yp
-            y[self.algebraic] += dx[:self.algebraic.size]
-            yp[self.diff] += dx[self.algebraic.size:]
+            self._update(y, yp, dx)
             if size <= self.converged:
                 return "converged", y, yp
             if _too_slow(size, last, MAX_ITERATIONS - 1 - iteration, self.converged):

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..stateselect import named_values
 from ..system import DAESystem
 
 
@@ -50,13 +51,6 @@ class Linearization:
             zeta = -value.real / wn if wn > 0 else 1.0
             result.append((value, wn, zeta))
         return result
-
-
-def _named_values(system: DAESystem, t, y, yp, p, u) -> dict[str, float]:
-    values = dict(zip(system.names, y))
-    if system.outputs is not None and system.output_names:
-        values.update(zip(system.output_names, system.outputs(t, y, yp, p, u)))
-    return values
 
 
 def linearize(system: DAESystem, t: float, y: np.ndarray, yp: np.ndarray, p: np.ndarray,
@@ -100,8 +94,8 @@ def _output_rows(system, t, y, yp, p, u, outputs, x_idx, z_idx, blocks):
         dyp = np.zeros(system.n)
         dyp[x_idx] = dxp
         h = 1e-6 * max(1.0, float(np.max(np.abs(y))) if y.size else 1.0)
-        plus = _named_values(system, t, y + h * dy, yp + h * dyp, p, u + h * du)
-        minus = _named_values(system, t, y - h * dy, yp - h * dyp, p, u - h * du)
+        plus = named_values(system, y + h * dy, yp + h * dyp, p, t, u + h * du)
+        minus = named_values(system, y - h * dy, yp - h * dyp, p, t, u - h * du)
         column = [(plus[name] - minus[name]) / (2 * h) for name in outputs]
         if j < nx:
             C[:, j] = column
