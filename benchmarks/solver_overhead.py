@@ -40,9 +40,10 @@ sys.path.insert(0, str(HERE))
 
 from handcoded import mass_chain  # noqa: E402
 from simulate import reference_positions, relative_error  # noqa: E402
+from solvers import constant_jacobian_system  # noqa: E402
 
 from mphlang.runtime.simulate import simulate  # noqa: E402
-from mphlang.runtime.system import DAESystem, SparsityPattern  # noqa: E402
+from mphlang.runtime.system import DAESystem  # noqa: E402
 
 STOP, RTOL, ATOL, POINTS = 10.0, 1e-6, 1e-8, 201
 MASS, SPRING, DAMPER, FORCE = 0.5, 1000.0, 20.0, 10.0  # handcoded.mass_chain's defaults
@@ -56,7 +57,6 @@ def mass_chain_dae(n: int) -> DAESystem:
     coupling = (spread @ diff).tocsr()
     dfdy = sp.bmat([[None, -sp.identity(n)], [-SPRING * coupling, -DAMPER * coupling]], format="coo")
     dfdyp = sp.diags(np.concatenate([np.ones(n), np.full(n, MASS)]), format="coo")
-    jy, jyp = dfdy.data.copy(), dfdyp.data.copy()
 
     def residual(t, y, yp, p, u):
         s, v = y[:n], y[n:]
@@ -65,15 +65,8 @@ def mass_chain_dae(n: int) -> DAESystem:
         force[n] = FORCE
         return np.concatenate((yp[:n] - v, MASS * yp[n:] - (force[1:] - force[:-1])))
 
-    def jacobian(t, y, yp, p, u):
-        return jy, jyp
-
     names = [f"mass[{i + 1}].s" for i in range(n)] + [f"mass[{i + 1}].v" for i in range(n)]
-    return DAESystem(
-        names=names, differential=np.ones(2 * n, bool), residual=residual, jacobian=jacobian,
-        jac_y_pattern=SparsityPattern(dfdy.row, dfdy.col, (2 * n, 2 * n)),
-        jac_yp_pattern=SparsityPattern(dfdyp.row, dfdyp.col, (2 * n, 2 * n)),
-        y0=np.zeros(2 * n), yp0=np.zeros(2 * n), fixed=np.ones(2 * n, bool), param_names=[], p=np.zeros(0))
+    return constant_jacobian_system(names, residual, dfdy, dfdyp)
 
 
 def best_cpu(fn, repeat: int):

@@ -62,15 +62,23 @@ def chain_dae(n: int) -> DAESystem:
         acc = lap @ (SPRING * x + DAMPER * v) + force
         return np.concatenate([yp[:n] - v, MASS * yp[n:] - acc])
 
+    return constant_jacobian_system([f"m{i}.x" for i in range(n)] + [f"m{i}.v" for i in range(n)],
+                                    residual, dfdy, dfdyp)
+
+
+def constant_jacobian_system(names: list[str], residual, dfdy: sp.coo_matrix, dfdyp: sp.coo_matrix) -> DAESystem:
+    """A DAESystem of differential unknowns `names`, starting at 0, with the constant Jacobians
+    dfdy, dfdyp (COO: their patterns are the system's)."""
+    n = len(names)
+
     def jacobian(t, y, yp, p, u):
         return dfdy.data, dfdyp.data
 
-    names = [f"m{i}.x" for i in range(n)] + [f"m{i}.v" for i in range(n)]
     return DAESystem(
-        names=names, differential=np.ones(2 * n, bool), residual=residual, jacobian=jacobian,
-        jac_y_pattern=SparsityPattern(dfdy.row, dfdy.col, (2 * n, 2 * n)),
-        jac_yp_pattern=SparsityPattern(dfdyp.row, dfdyp.col, (2 * n, 2 * n)),
-        y0=np.zeros(2 * n), yp0=np.zeros(2 * n), fixed=np.ones(2 * n, bool), param_names=[], p=np.zeros(0))
+        names=names, differential=np.ones(n, bool), residual=residual, jacobian=jacobian,
+        jac_y_pattern=SparsityPattern(dfdy.row, dfdy.col, (n, n)),
+        jac_yp_pattern=SparsityPattern(dfdyp.row, dfdyp.col, (n, n)),
+        y0=np.zeros(n), yp0=np.zeros(n), fixed=np.ones(n, bool), param_names=[], p=np.zeros(0))
 
 
 def chain_ode(n: int):
