@@ -27,7 +27,7 @@ import hashlib
 import json
 import linecache
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import symengine as se
@@ -150,8 +150,7 @@ def _cyclic_gc_paused():
 
 def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
     full = structured
-    if explicit:
-        structured = solver_system(structured)
+    structured = solver_system(structured, explicit)
     plan = _plan(structured)
     solved = {s.symbol: s.value for s in structured.explicit}
     events = plan_events(structured, {symbolic.var(v.name) for v in plan.params
@@ -218,14 +217,10 @@ def reselector(get_structured):
     return switch
 
 
-def solver_system(structured: StructuredDAE) -> StructuredDAE:
-    """`structured` without its closed-form algebraics (`eliminate_explicit`), keeping the rows and
-    candidates of the state-selection groups the runtime monitors: the system the code computes."""
-    return eliminate_explicit(structured, *_monitored(structured))
-
-
-def _monitored(structured: StructuredDAE) -> tuple[set, set]:
-    """Rows of the state-selection groups watched at run time, and every unknown in them.
+def solver_system(structured: StructuredDAE, explicit: bool = True) -> StructuredDAE:
+    """The system the code computes: `structured` without its closed-form algebraics
+    (`eliminate_explicit`, skipped without `explicit`), with only the state-selection groups the
+    runtime monitors, whose rows and unknowns are kept as they are.
 
     Nothing in those rows is substituted, so the run-time test of a choice (the conditioning
     of d rows / d candidates) reads the same matrix the structure stage chose from; with
@@ -233,15 +228,22 @@ def _monitored(structured: StructuredDAE) -> tuple[set, set]:
     for a choice the structure stage does not change.
     """
     context = structured.selection_context
-    rows, symbols = set(), set()
     unknown = _unknown_symbols(context)
-    for group in structured.state_groups if context is not None else ():
-        if not _constant_block(structured, group, context, unknown):
-            rows.update(group.eqs)
-            symbols.update(context.space.symbols[v] for v in group.candidates)
-            for row in group.eqs:
-                symbols.update(structured.equations[row].residual.free_symbols & unknown)
-    return rows, symbols
+    watched = [g for g in (structured.state_groups if context is not None else ())
+               if not _constant_block(structured, g, context, unknown)]  # a linear constraint never degrades
+    reduced = structured
+    if explicit:
+        rows = {row for g in watched for row in g.eqs}
+        symbols = {context.space.symbols[v] for g in watched for v in g.candidates}
+        symbols.update(s for row in rows for s in structured.equations[row].residual.free_symbols & unknown)
+        reduced = eliminate_explicit(structured, rows, symbols)
+    keys = {_group_key(g) for g in watched}
+    return replace(reduced, state_groups=tuple(g for g in reduced.state_groups if _group_key(g) in keys))
+
+
+def _group_key(group) -> tuple:
+    """A group's identity across row renumbering."""
+    return group.candidates, group.level, group.block
 
 
 def _state_groups(structured: StructuredDAE) -> list[dict]:
@@ -253,10 +255,7 @@ def _state_groups(structured: StructuredDAE) -> list[dict]:
     y_index = {s.name: i for i, s in enumerate(layout.y)}
     yp_index = {s.name: i for s, i in layout.derivative_index.items()}
     groups = []
-    unknown = _unknown_symbols(context)
-    for group in structured.state_groups:  # every level: a position-level choice can go singular too
-        if _constant_block(structured, group, context, unknown):
-            continue  # a linear constraint (s_rel = s_b - s_a) never makes its choice singular
+    for group in structured.state_groups:  # those `solver_system` keeps: every level can go singular
         names = [context.space.symbols[v].name for v in group.candidates]
         columns = [["yp", yp_index[n]] if n in yp_index else ["y", y_index[n]] for n in names]
         chosen = [k for k, v in enumerate(group.candidates) if v in group.chosen]
