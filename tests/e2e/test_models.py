@@ -19,6 +19,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.special import ellipk
 
+from library_support import circle_intersection
+
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
 G = 9.81
@@ -85,13 +87,6 @@ def _second_order_step(t: np.ndarray, w0: float, zeta: float) -> np.ndarray:
     return 1 - np.exp(-zeta * w0 * t) * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
 
 
-def _circle_intersection(p, rp, q, rq):
-    """Intersection of circles (p, rp) and (q, rq) on the left of p -> q (the linkages' branch)."""
-    d = np.hypot(q[0] - p[0], q[1] - p[1])
-    ex = ((q[0] - p[0]) / d, (q[1] - p[1]) / d)
-    along = (rp**2 - rq**2 + d**2) / (2 * d)
-    h = np.sqrt(rp**2 - along**2)
-    return p[0] + along * ex[0] - h * ex[1], p[1] + along * ex[1] + h * ex[0]
 
 
 # ------------------------------------------------------------------ electrical
@@ -165,7 +160,7 @@ def check_planar_pendulum(r):
 
 def _check_first_loop(r):
     theta = r["jointA.phi"]
-    c_x, c_y = _circle_intersection((0.2 * np.cos(theta), 0.2 * np.sin(theta)), 0.5, (0.55, 0.0), 0.45)
+    c_x, c_y = circle_intersection((0.2 * np.cos(theta), 0.2 * np.sin(theta)), 0.5, (0.55, 0.0), 0.45)
     np.testing.assert_allclose(r["rocker.frame_a.x"], c_x, atol=1e-6)
     np.testing.assert_allclose(r["rocker.frame_a.y"], c_y, atol=1e-6)
     return c_x, c_y
@@ -182,7 +177,7 @@ def check_double_four_bar(r):
     c_x, c_y = _check_first_loop(r)
     rocker_dir = np.arctan2(-c_y, 0.55 - c_x)
     e_x, e_y = 0.55 + 0.2 * np.cos(rocker_dir), 0.2 * np.sin(rocker_dir)
-    f_x, f_y = _circle_intersection((e_x, e_y), 0.3, (1.0, -0.3), 0.3)
+    f_x, f_y = circle_intersection((e_x, e_y), 0.3, (1.0, -0.3), 0.3)
     np.testing.assert_allclose(r["rocker2.frame_a.x"], f_x, atol=1e-6)
     np.testing.assert_allclose(r["rocker2.frame_a.y"], f_y, atol=1e-6)
 

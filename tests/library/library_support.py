@@ -109,3 +109,13 @@ def assert_relation(actual, desired, rel: float = 1e-6, scale: float | None = No
     if scale is None:
         scale = max(float(np.abs(desired).max(initial=0.0)), float(np.abs(actual).max(initial=0.0)), 1e-300)
     np.testing.assert_allclose(actual, desired, rtol=0, atol=rel * scale)
+
+
+def circle_intersection(p, rp, q, rq):
+    """Intersection of circles (p, rp) and (q, rq) on the left of p -> q (the linkages' assembly
+    branch): the closed-form position of a four-bar's coupler joint."""
+    d = np.hypot(q[0] - p[0], q[1] - p[1])
+    ex = ((q[0] - p[0]) / d, (q[1] - p[1]) / d)
+    along = (rp**2 - rq**2 + d**2) / (2 * d)
+    h = np.sqrt(rp**2 - along**2)
+    return p[0] + along * ex[0] - h * ex[1], p[1] + along * ex[1] + h * ex[0]

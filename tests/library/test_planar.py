@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from scipy.special import ellipk
 
-from library_support import (SKIP_REASON, assert_relation, pipeline_available, series, simulate,
-                             simulate_example, times)
+from library_support import (SKIP_REASON, assert_relation, circle_intersection, pipeline_available, series,
+                             simulate, simulate_example, times)
 
 pytestmark = pytest.mark.skipif(not pipeline_available(), reason=SKIP_REASON)
 
@@ -32,13 +32,6 @@ def _pendulum_period(length_eq: float, theta0: float) -> float:
     return 4 * np.sqrt(length_eq / G) * ellipk(np.sin(theta0 / 2) ** 2)
 
 
-def _circle_intersection(p, rp, q, rq):
-    """Intersection of circles (p, rp) and (q, rq) on the left of p -> q (the assembly branch used)."""
-    d = np.hypot(q[0] - p[0], q[1] - p[1])
-    ex = ((q[0] - p[0]) / d, (q[1] - p[1]) / d)
-    along = (rp**2 - rq**2 + d**2) / (2 * d)
-    h = np.sqrt(rp**2 - along**2)
-    return p[0] + along * ex[0] - h * ex[1], p[1] + along * ex[1] + h * ex[0]
 
 
 def test_free_body_flies_a_parabola():
@@ -102,7 +95,7 @@ def test_four_bar_follows_the_loop_equations():
     r = _four_bar()
     theta = series(r, "jointA.phi")
     b_point = (a * np.cos(theta), a * np.sin(theta))
-    c_x, c_y = _circle_intersection(b_point, b, (d, 0.0), c)
+    c_x, c_y = circle_intersection(b_point, b, (d, 0.0), c)
     np.testing.assert_allclose(series(r, "rocker.frame_a.x"), c_x, atol=1e-6)
     np.testing.assert_allclose(series(r, "rocker.frame_a.y"), c_y, atol=1e-6)
     assert theta[-1] - theta[0] > 2 * np.pi  # the crank turns over, the rocker rocks
@@ -120,13 +113,13 @@ def test_four_bar_keeps_its_kinetic_energy():
 def test_double_four_bar_follows_both_loops():
     r = simulate_example("mechanical/DoubleFourBar.mph", stop=3)
     theta = series(r, "jointA.phi")
-    c_x, c_y = _circle_intersection((0.2 * np.cos(theta), 0.2 * np.sin(theta)), 0.5, (0.55, 0.0), 0.45)
+    c_x, c_y = circle_intersection((0.2 * np.cos(theta), 0.2 * np.sin(theta)), 0.5, (0.55, 0.0), 0.45)
     np.testing.assert_allclose(series(r, "rocker.frame_a.x"), c_x, atol=1e-6)
     # The extension continues the rocker past D by 0.2 m; the second loop closes on G = (1, -0.3).
     rocker_dir = np.arctan2(-c_y, 0.55 - c_x)
     e_x, e_y = 0.55 + 0.2 * np.cos(rocker_dir), 0.2 * np.sin(rocker_dir)
     np.testing.assert_allclose(series(r, "coupler2.frame_a.x"), e_x, atol=1e-6)
-    f_x, f_y = _circle_intersection((e_x, e_y), 0.3, (1.0, -0.3), 0.3)
+    f_x, f_y = circle_intersection((e_x, e_y), 0.3, (1.0, -0.3), 0.3)
     np.testing.assert_allclose(series(r, "rocker2.frame_a.x"), f_x, atol=1e-6)
     np.testing.assert_allclose(series(r, "rocker2.frame_a.y"), f_y, atol=1e-6)
 
