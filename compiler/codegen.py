@@ -34,6 +34,7 @@ import symengine as se
 
 from ..lang.diagnostics import error
 from . import symbolic
+from . import symengine_api as api
 from .flat import Variability
 from .parameters import dependency_order, evaluate, parameter_values
 from .eventcode import event_source
@@ -189,7 +190,7 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
 def _relation_values_function(frozen, plan: _Plan) -> str:
     """`relation_values(t, y, yp, p, u, initial=False)`: the values (1.0 or 0.0) of the held relations
     and `initial()` calls at a point; the runtime passes initial=True during the initialization."""
-    calls = {r: "initial" for r in frozen if isinstance(r, se.FunctionSymbol)}  # printed `(initial > 0.5)`
+    calls = {r: "initial" for r in frozen if api.is_call(r)}  # printed `(initial > 0.5)`
     values = [r if r in calls else se.Piecewise((1.0, r), (0.0, True)) for r in frozen]
     source = _function("relation_values", values, Printer(plan.code, frozen=calls))
     return source.replace("def relation_values(t, y, yp, p, u):", "def relation_values(t, y, yp, p, u, initial=False):")

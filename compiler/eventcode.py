@@ -22,6 +22,7 @@ from .events import alias_mapping
 from .flat import Variability
 from .pycode import Printer
 from .structure.alias import substitute
+from . import symengine_api as api
 
 _UNPACK = "    y = y.tolist(); yp = yp.tolist(); p = p.tolist(); u = u.tolist(); pp = pp.tolist()"
 
@@ -40,7 +41,7 @@ class EventPrinter(Printer):
         self.left = left
         self.initial = initial  # the code of initial(): a variable of the function, or False
 
-    def _FunctionSymbol(self, expr) -> str:
+    def _call(self, expr) -> str:
         name = expr.get_name()
         args = [self.print(a) for a in expr.args]
         if name == "sample":
@@ -54,11 +55,11 @@ class EventPrinter(Printer):
             return f"(bool({args[0]}) and not bool({before.print(_pre_of(expr.args[0]))}))"
         if name == "change":
             return f"({args[0]} != {before.print(_pre_of(expr.args[0]))})"
-        return super()._FunctionSymbol(expr)
+        return super()._call(expr)
 
 
 def _pre_of(expr):
-    if isinstance(expr, se.Symbol):
+    if api.is_symbol(expr):
         return symbolic.pre(expr)
     return expr.xreplace({s: symbolic.pre(s) for s in expr.free_symbols if not symbolic.is_pre(s)})
 

@@ -22,9 +22,8 @@ from dataclasses import dataclass, replace
 import symengine as se
 
 from . import symbolic
+from . import symengine_api as api
 from .structure.alias import substitute
-
-_RELATIONS = ("StrictLessThan", "LessThan")
 
 
 @dataclass(frozen=True)
@@ -69,36 +68,39 @@ class EventPlan:
     initialization, false after it)."""
 
 
-_NO_RELATIONS_BELOW = frozenset({"Symbol", "Dummy", "Integer", "Zero", "One", "NegativeOne", "Rational", "Half",
-                                 "RealDouble", "Pi", "Exp1", "BooleanTrue", "BooleanFalse"})
-"""symengine leaf kinds, skipped without reading their (empty) arguments."""
-_ARITHMETIC = frozenset({"Add", "Mul", "Pow", "Piecewise"})
-"""Kinds that are neither a relation nor a call: only their arguments are searched."""
+_EVENT_RELATIONS = frozenset({api.LT, api.LE})
+"""Relations that make events (`==` and `<>` of Reals do not cross; §3.5 warns against them)."""
 
 
-def _relations(expr, found: list) -> None:
-    """Append the relational subexpressions of `expr` that are not inside `noEvent` or `smooth(n >= 1, ...)`.
+def _relations(expr, found: list, initials: dict | None = None) -> None:
+    """Append the relational subexpressions of `expr` that are not inside `noEvent` or `smooth(n >= 1, ...)`;
+    with `initials`, add its `initial()` calls there too (a dict used as an ordered set) in the same walk.
 
     Depth first, arguments left to right (the order of `found` numbers the held relations);
-    iterative, with leaves and arithmetic recognised by their type name, because this scans
-    every equation of the model (a recursive walk was a tenth of code generation).
+    iterative (expression depth is the user's), because this scans every equation of the model.
     """
-    if "<" not in str(expr):
-        return  # symengine prints both relations with `<` (a > b is b < a), and prints 3x faster than we walk
-    pending = [expr]
+    pending = [(expr, True)]  # (node, whether its relations make events)
     while pending:
-        node = pending.pop()
-        kind = type(node).__name__
-        if kind in _NO_RELATIONS_BELOW:
+        node, events = pending.pop()
+        kind = api.kind(node)
+        if kind in api.LEAVES:
             continue
-        if kind not in _ARITHMETIC:
-            if isinstance(node, se.FunctionSymbol) and (node.get_name() == "noEvent" or _is_smooth(node)):
+        if kind == api.CALL:
+            name = node.get_name()
+            if name == "initial":
+                if initials is not None:
+                    initials.setdefault(node, None)
                 continue
-            if kind in _RELATIONS:
-                if any(_is_no_event(arg) for arg in node.args):
-                    continue  # noEvent(a < b) is stored as noEvent(a) < noEvent(b)
+            if name == "noEvent" or _is_smooth(node):
+                if initials is None:
+                    continue
+                events = False
+        elif kind in _EVENT_RELATIONS and events:
+            if any(_is_no_event(arg) for arg in node.args):
+                events = False  # noEvent(a < b) is stored as noEvent(a) < noEvent(b)
+            else:
                 found.append(node)
-        pending.extend(reversed(getattr(node, "args", ())))  # symengine arguments are all se.Basic
+        pending.extend((arg, events) for arg in reversed(node.args))
 
 
 def _is_smooth(expr) -> bool:
@@ -107,30 +109,29 @@ def _is_smooth(expr) -> bool:
     if expr.get_name() != "smooth" or len(expr.args) != 2:
         return False
     order = expr.args[0]
-    return isinstance(order, se.Number) and float(order) >= 1
+    return api.is_number(order) and float(order) >= 1
 
 
 def _is_no_event(expr) -> bool:
-    return isinstance(expr, se.FunctionSymbol) and expr.get_name() == "noEvent"
+    return api.is_call(expr, "noEvent")
 
 
-def _initial_calls(expr, found: dict) -> None:
-    """Add the `initial()` calls in `expr` to `found` (a dict used as an ordered set)."""
-    if isinstance(expr, se.FunctionSymbol) and expr.get_name() == "initial":
-        found.setdefault(expr, None)
-        return
-    for arg in getattr(expr, "args", ()):
-        if isinstance(arg, se.Basic):
-            _initial_calls(arg, found)
+def _calls_named(expr, name: str, found: list) -> None:
+    """Append the applications of `name` in `expr`, depth first, left to right (not below one another)."""
+    pending = [expr]
+    while pending:
+        node = pending.pop()
+        kind = api.kind(node)
+        if kind in api.LEAVES:
+            continue
+        if kind == api.CALL and node.get_name() == name:
+            found.append(node)
+            continue
+        pending.extend(reversed(node.args))
 
 
 def _samples(expr, found: list) -> None:
-    if isinstance(expr, se.FunctionSymbol) and expr.get_name() == "sample":
-        found.append(expr)
-        return
-    for arg in getattr(expr, "args", ()):
-        if isinstance(arg, se.Basic):
-            _samples(arg, found)
+    _calls_named(expr, "sample", found)
 
 
 def plan_events(structured, known: set, descriptions: dict | None = None) -> EventPlan:
@@ -169,16 +170,19 @@ def plan_events(structured, known: set, descriptions: dict | None = None) -> Eve
     frozen: dict = {}
     for number, (expr, where) in enumerate(sources):
         found: list = []
-        _relations(expr, found)
+        initials: dict = {}
+        _relations(expr, found, initials)
         for relation in found:
             description = (descriptions or {}).get(relation) or symbolic.to_modelica(relation)
             _classify(relation, where, known, indicators, time_events, description)
             if number < n_equations and not relation.free_symbols <= known:
                 frozen.setdefault(relation, None)
         if number < n_equations:
-            _initial_calls(expr, frozen)
+            frozen.update(initials)
     for eq in structured.init.equations:  # initial() there is true: held, so the code reads it from p
-        _initial_calls(eq.residual, frozen)
+        initials = {}
+        _relations(eq.residual, [], initials)
+        frozen.update(initials)
     return EventPlan(tuple(indicators.values()), tuple(time_events.values()), tuple(branches), tuple(frozen))
 
 

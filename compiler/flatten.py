@@ -58,6 +58,7 @@ from ..lang.memory import gc_paused
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
 from . import symbolic
+from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
 from .functions import call_function
@@ -418,7 +419,7 @@ class Flattener:
                 return None
             raise
         value = symbolic.as_condition(value, condition.span)
-        return value if isinstance(value, symbolic.BooleanAtom) else None
+        return value if api.is_boolean_atom(value) else None
 
     def _if(self, eq: ast.IfEquation, scope: _Scope, initial: bool, target: list, kind, sink) -> None:
         branches = []
@@ -520,7 +521,7 @@ class Flattener:
             values = self.convert(eq.rhs, scope)
             pairs = _pairs(targets, values, eq.span)
             for target, value in pairs:
-                if not isinstance(target, se.Symbol) or target.name not in self.tree.nodes:
+                if not api.is_symbol(target) or target.name not in self.tree.nodes:
                     raise StructuralError("EF007", "the left side of an equation in `when` must be a variable",
                                           eq.span)
                 actions.append(WhenAction("assign", target.name, symbolic.as_number(value), span=eq.span))
@@ -531,7 +532,8 @@ class Flattener:
         elif isinstance(eq, ast.IfEquation):
             self._when_if(eq, scope, actions)
         else:
-            raise StructuralError("EF007", f"`{type(eq).__name__}` is not allowed inside `when`", eq.span)
+            what = {ast.ConnectEquation: "`connect`", ast.WhenEquation: "a nested `when`"}.get(type(eq), "this equation")
+            raise StructuralError("EF007", f"{what} is not allowed inside `when` (MLS 8.3.5)", eq.span)
 
     def _when_if(self, eq: ast.IfEquation, scope: _Scope, actions: list) -> None:
         for condition, body in eq.branches:
@@ -552,7 +554,7 @@ class Flattener:
             if len(eq.call.args) != 2:
                 raise StructuralError("EF007", "`reinit` takes a variable and a value", eq.span)
             target = self.convert(eq.call.args[0], scope)
-            if not isinstance(target, se.Symbol):
+            if not api.is_symbol(target):
                 raise StructuralError("EF007", "`reinit` needs a variable", eq.span)
             value = symbolic.as_number(self.convert(eq.call.args[1], scope))
             actions.append(WhenAction("reinit", target.name, value, span=eq.span))

@@ -13,13 +13,15 @@ from typing import Callable
 
 import symengine as se
 
+from . import symengine_api as api
+
 FUNCTIONS = {
     "sin": "sin", "cos": "cos", "tan": "tan", "asin": "asin", "acos": "acos", "atan": "atan",
     "sinh": "sinh", "cosh": "cosh", "tanh": "tanh", "asinh": "asinh", "acosh": "acosh",
-    "atanh": "atanh", "log": "log", "floor": "_floor", "ceiling": "_ceil", "Abs": "abs",
-    "sign": "_sign", "atan2": "atan2", "Max": "max", "Min": "min",
+    "atanh": "atanh", "log": "log", "floor": "_floor", "ceil": "_ceil", "abs": "abs",
+    "sign": "_sign", "atan2": "atan2", "max": "max", "min": "min",
 }
-"""symengine function class name -> name in the generated module's prelude."""
+"""Kind of a math function (`symengine_api.MATH_FUNCTIONS`) -> name in the generated module's prelude."""
 
 PRELUDE = """\
 import math
@@ -58,7 +60,16 @@ def _pow(x, y):
 TRANSPARENT = {"noEvent": 0, "smooth": 1, "homotopy": 0}
 """Uninterpreted functions that evaluate to one of their arguments (index) in continuous time."""
 
-_RELATIONS = {"StrictLessThan": "<", "LessThan": "<=", "Equality": "==", "Unequality": "!="}
+_RELATIONS = {api.LT: "<", api.LE: "<=", api.EQ: "==", api.NE: "!="}
+
+_METHODS = {
+    api.SYMBOL: "_symbol", api.DUMMY: "_symbol", api.PI: "_pi", api.E: "_e", api.INFINITY: "_infinity",
+    api.NEGATIVE_INFINITY: "_negative_infinity", api.TRUE: "_true", api.FALSE: "_false",
+    api.ADD: "_add", api.MUL: "_mul", api.POW: "_pow", api.PIECEWISE: "_piecewise",
+    api.LT: "_relation", api.LE: "_relation", api.EQ: "_relation", api.NE: "_relation",
+    api.AND: "_and", api.OR: "_or", api.NOT: "_not", api.CALL: "_call",
+}
+"""Kind -> name of the printing method (subclasses override methods, not this table)."""
 
 
 class UnsupportedExpression(Exception):
@@ -80,46 +91,43 @@ class Printer:
         return self.print(expr)
 
     def print(self, expr) -> str:
-        kind = type(expr).__name__
-        method = getattr(self, f"_{kind}", None)
+        kind = api.kind(expr)
+        method = _METHODS.get(kind)
         if method is not None:
-            return method(expr)
-        if getattr(expr, "is_Number", False):
+            return getattr(self, method)(expr)
+        if kind in api.NUMBERS:
             value = float(expr)
             return repr(value) if value >= 0 else f"({value!r})"
         if kind in FUNCTIONS:
             return f"{FUNCTIONS[kind]}({', '.join(self.print(a) for a in expr.args)})"
-        raise UnsupportedExpression(f"cannot generate code for {kind}: {expr}")
+        raise UnsupportedExpression(f"cannot generate code for {api.class_name(expr)}: {expr}")
 
-    def _Symbol(self, expr) -> str:
+    def _symbol(self, expr) -> str:
         return self.names(expr.name)
 
-    def _Dummy(self, expr) -> str:
-        return self.names(expr.name)
-
-    def _Pi(self, expr) -> str:
+    def _pi(self, expr) -> str:
         return "math.pi"
 
-    def _Exp1(self, expr) -> str:
+    def _e(self, expr) -> str:
         return "math.e"
 
-    def _Infinity(self, expr) -> str:
+    def _infinity(self, expr) -> str:
         return "inf"
 
-    def _NegativeInfinity(self, expr) -> str:
+    def _negative_infinity(self, expr) -> str:
         return "(-inf)"
 
-    def _BooleanTrue(self, expr) -> str:
+    def _true(self, expr) -> str:
         return "True"
 
-    def _BooleanFalse(self, expr) -> str:
+    def _false(self, expr) -> str:
         return "False"
 
-    def _Add(self, expr) -> str:
+    def _add(self, expr) -> str:
         terms = [self.print(a) for a in expr.args]
         return "(" + " + ".join(terms) + ")"
 
-    def _Mul(self, expr) -> str:
+    def _mul(self, expr) -> str:
         args = list(expr.args)
         if args and args[0] == -1:
             return "(-" + self._product(args[1:]) + ")"
@@ -128,7 +136,7 @@ class Printer:
     def _product(self, args) -> str:
         return "(" + " * ".join(self.print(a) for a in args) + ")" if len(args) > 1 else self.print(args[0])
 
-    def _Pow(self, expr) -> str:
+    def _pow(self, expr) -> str:
         base, exponent = expr.args
         if base == se.E:
             return f"exp({self.print(exponent)})"
@@ -143,7 +151,7 @@ class Printer:
             return f"({self.print(base)} ** {int(exponent)})"
         return f"_pow({self.print(base)}, {self.print(exponent)})"
 
-    def _Piecewise(self, expr) -> str:
+    def _piecewise(self, expr) -> str:
         args = expr.args
         pairs = [(args[i], args[i + 1]) for i in range(0, len(args), 2)]
         text = "nan"
@@ -158,20 +166,18 @@ class Printer:
         if expr in self.frozen:
             return f"({self.frozen[expr]} > 0.5)"
         left, right = expr.args
-        return f"({self.print(left)} {_RELATIONS[type(expr).__name__]} {self.print(right)})"
+        return f"({self.print(left)} {_RELATIONS[api.kind(expr)]} {self.print(right)})"
 
-    _StrictLessThan = _LessThan = _Equality = _Unequality = _relation
-
-    def _And(self, expr) -> str:
+    def _and(self, expr) -> str:
         return "(" + " and ".join(self.print(a) for a in expr.args) + ")"
 
-    def _Or(self, expr) -> str:
+    def _or(self, expr) -> str:
         return "(" + " or ".join(self.print(a) for a in expr.args) + ")"
 
-    def _Not(self, expr) -> str:
+    def _not(self, expr) -> str:
         return f"(not {self.print(expr.args[0])})"
 
-    def _FunctionSymbol(self, expr) -> str:
+    def _call(self, expr) -> str:
         if expr in self.frozen:  # initial(): held like a relation
             return f"({self.frozen[expr]} > 0.5)"
         name = expr.get_name()

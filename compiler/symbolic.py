@@ -24,6 +24,8 @@ from typing import Callable, Iterable
 
 import symengine as se
 
+from . import symengine_api as api
+
 TIME = se.Symbol("time")
 
 _DER_PREFIX = "der("
@@ -83,23 +85,21 @@ def function(name: str) -> Callable[..., se.Expr]:
 
 def function_name(expr: se.Basic) -> str | None:
     """The name of an uninterpreted function application, else None."""
-    if isinstance(expr, se.FunctionSymbol):
-        return expr.get_name()
-    return None
+    return api.call_name(expr)
 
 
 def _homotopy_calls(expr: se.Basic) -> list:
     """The `homotopy(actual, simplified)` applications in `expr` (any depth)."""
     if not hasattr(expr, "atoms"):
         return []
-    return [f for f in expr.atoms(se.Function) if function_name(f) == "homotopy"]
+    return [f for f in expr.atoms(se.Function) if api.is_call(f, "homotopy")]
 
 
 def has_homotopy(expr: se.Basic) -> bool:
     """Whether `expr` calls `homotopy` (code generation asks this of every residual)."""
     if not hasattr(expr, "atoms"):
         return False
-    return any_call(expr, lambda node: function_name(node) == "homotopy")
+    return api.any_call(expr, lambda node: api.is_call(node, "homotopy"))
 
 
 def homotopy_simplified(expr: se.Basic) -> se.Basic:
@@ -197,38 +197,17 @@ def collapse_piecewise(expr: se.Basic) -> se.Basic:
     return expr
 
 
-_NON_SMOOTH = ("Abs", "Max", "Min", "sign", "floor", "ceiling")
+_NON_SMOOTH = frozenset({"abs", "max", "min", "sign", "floor", "ceil", api.CALL})
+"""Kinds of calls `differentiate` rewrites before symengine's `diff` (or holds as constants)."""
 
 
 def _needs_rewrite(function) -> bool:
-    return type(function).__name__ in _NON_SMOOTH or isinstance(function, se.FunctionSymbol)
-
-
-_LEAF_KINDS = frozenset({"Symbol", "Dummy", "Integer", "Zero", "One", "NegativeOne", "Rational", "Half",
-                         "RealDouble"})
-_ARITHMETIC_KINDS = frozenset({"Add", "Mul", "Pow"})
-"""Kinds that are no `se.Function`: searched (arithmetic) or skipped (leaves) without an isinstance test."""
+    return api.kind(function) in _NON_SMOOTH
 
 
 def _has_rewritable_call(expr) -> bool:
     """`any(_needs_rewrite(f) for f in expr.atoms(se.Function))`, without building `atoms`' sets."""
-    return any_call(expr, lambda node: isinstance(node, se.Function) and _needs_rewrite(node))
-
-
-def any_call(expr, predicate) -> bool:
-    """Whether some call (a node that is neither a leaf nor arithmetic) of `expr` satisfies
-    `predicate`: an iterative walk that stops at the first one. symengine's `atoms` builds a
-    set per node, which made such tests most of the cost of a derivative."""
-    pending = [expr]
-    while pending:
-        node = pending.pop()
-        kind = type(node).__name__
-        if kind in _LEAF_KINDS:
-            continue
-        if kind not in _ARITHMETIC_KINDS and predicate(node):
-            return True
-        pending.extend(node.args)
-    return False
+    return api.any_call(expr, _needs_rewrite)
 
 
 def _differentiable_form(expr):
@@ -243,20 +222,20 @@ def _differentiable_form(expr):
 
 
 def _rewrite(function, held):
-    kind = type(function).__name__
+    kind = api.kind(function)
     args = function.args
-    if kind == "Abs":
+    if kind == "abs":
         return se.Piecewise((args[0], se.Ge(args[0], 0)), (-args[0], True))
-    if kind in ("Max", "Min"):
+    if kind in ("max", "min"):
         result = args[0]
         for other in args[1:]:
-            keep = se.Ge(result, other) if kind == "Max" else se.Le(result, other)
+            keep = se.Ge(result, other) if kind == "max" else se.Le(result, other)
             result = se.Piecewise((result, keep), (other, True))
         return result
-    name = function.get_name() if isinstance(function, se.FunctionSymbol) else kind
+    name = function.get_name() if kind == api.CALL else kind
     if name in TRANSPARENT_FUNCTIONS:
         return args[TRANSPARENT_FUNCTIONS[name]]
-    if kind in ("sign", "floor", "ceiling") or name in PIECEWISE_CONSTANT_FUNCTIONS:
+    if kind in ("sign", "floor", "ceil") or name in PIECEWISE_CONSTANT_FUNCTIONS:
         placeholder = se.Dummy(f"held{len(held)}")
         held[placeholder] = function
         return placeholder
@@ -275,8 +254,6 @@ def _rewrite(function, held):
 # condition becomes `Ne(b, 0)` (`as_condition`).
 
 import numpy as np  # noqa: E402
-from symengine.lib.symengine_wrapper import Boolean as _Boolean  # noqa: E402
-from symengine.lib.symengine_wrapper import BooleanAtom as _BooleanAtom  # noqa: E402
 
 from ..lang import ast  # noqa: E402
 
@@ -309,7 +286,7 @@ class Converter:
         """The value of `expr`."""
         handler = _HANDLERS.get(type(expr))
         if handler is None:
-            raise SymbolicError(f"unsupported expression `{type(expr).__name__}`", expr.span)
+            raise SymbolicError("unsupported expression", expr.span)
         return handler(self, expr)
 
 
@@ -335,7 +312,7 @@ def as_number(value):
     """A Boolean value as 0/1, anything else unchanged (element-wise on arrays)."""
     if isinstance(value, np.ndarray):
         return _elementwise(as_number, value)
-    if isinstance(value, _BooleanAtom):
+    if api.is_boolean_atom(value):
         return se.Integer(1 if value == se.true else 0)
     if _is_boolean(value):
         return se.Piecewise((se.Integer(1), value), (se.Integer(0), True))
@@ -355,12 +332,8 @@ def as_condition(value, span=None):
     raise SymbolicError("expected a Boolean condition", span)
 
 
-BooleanAtom = _BooleanAtom
-"""The class of symengine's `true` and `false`."""
-
-
 def _is_boolean(value) -> bool:
-    return isinstance(value, _Boolean) or (isinstance(value, se.Basic) and value.is_Relational)
+    return api.is_boolean(value)
 
 
 def _elementwise(fn, *arrays):
@@ -644,7 +617,7 @@ def _der(conv: Converter, node: ast.Call):
 def _der_value(conv: Converter, value, span):
     if isinstance(value, np.ndarray):
         return _elementwise(lambda v: _der_value(conv, v, span), value)
-    if isinstance(value, se.Symbol):
+    if api.is_symbol(value):
         return se.Integer(0) if conv.is_constant(value) else der(value)
     if isinstance(value, se.Basic):
         constants = [s for s in free_symbols(value) if conv.is_constant(s)]
@@ -666,12 +639,13 @@ def _no_event(value):
     """noEvent(relation) wraps the relation's operands, so the result stays a Boolean (usable in a Piecewise)."""
     if isinstance(value, np.ndarray):
         return _elementwise(_no_event, value)
-    if isinstance(value, se.Basic) and value.is_Relational:
+    kind = api.kind(value)
+    if kind in api.RELATIONS:
         wrap = function("noEvent")
-        return type(value)(wrap(value.args[0]), wrap(value.args[1]))
-    if isinstance(value, (se.And, se.Or, se.Not)):
-        return type(value)(*[_no_event(a) for a in value.args])
-    if isinstance(value, _BooleanAtom) or (isinstance(value, se.Basic) and value.is_Number):
+        return api.relation_class(kind)(wrap(value.args[0]), wrap(value.args[1]))
+    if kind in api.LOGIC:
+        return {api.AND: se.And, api.OR: se.Or, api.NOT: se.Not}[kind](*[_no_event(a) for a in value.args])
+    if kind in api.BOOLEAN_ATOMS or kind in api.NUMBERS:
         return value
     return function("noEvent")(as_number(value))
 
@@ -680,7 +654,7 @@ def pre_value(value, span=None):
     """`pre` of a symbol (element-wise on arrays)."""
     if isinstance(value, np.ndarray):
         return _elementwise(lambda v: pre_value(v, span), value)
-    if isinstance(value, se.Symbol):
+    if api.is_symbol(value):
         return pre(value)
     if isinstance(value, se.Basic) and value.is_Number:
         return value
@@ -823,9 +797,10 @@ _HANDLERS = {
 
 _PREC_OR, _PREC_AND, _PREC_NOT, _PREC_REL, _PREC_ADD, _PREC_MUL, _PREC_POW, _PREC_ATOM = range(1, 9)
 
-_REL_TEXT = {"StrictLessThan": "<", "LessThan": "<=", "Equality": "==", "Unequality": "<>"}
+_REL_TEXT = {api.LT: "<", api.LE: "<=", api.EQ: "==", api.NE: "<>"}
 
-_FUNCTION_TEXT = {"Abs": "abs", "ceiling": "ceil", "Max": "max", "Min": "min"}
+_CONSTANT_TEXT = {api.PI: "Modelica.Constants.pi", api.E: "exp(1)", api.INFINITY: "Modelica.Constants.inf",
+                  api.NEGATIVE_INFINITY: "-Modelica.Constants.inf"}
 
 
 def to_modelica(expr) -> str:
@@ -837,30 +812,30 @@ def _print(expr) -> tuple[str, int]:
     """(text, precedence) of `expr`."""
     if isinstance(expr, str):
         return '"' + expr + '"', _PREC_ATOM
-    if isinstance(expr, (bool, np.bool_)) or isinstance(expr, _BooleanAtom):
-        return ("true" if expr == se.true or expr is True else "false"), _PREC_ATOM
     if isinstance(expr, np.ndarray):
         return "{" + ", ".join(_print(e)[0] for e in expr) + "}", _PREC_ATOM
+    if isinstance(expr, (bool, np.bool_)):
+        return ("true" if expr else "false"), _PREC_ATOM
     if not isinstance(expr, se.Basic):
         return str(expr), _PREC_ATOM
-    if expr.is_Symbol:
+    kind = api.kind(expr)
+    if kind in api.BOOLEAN_ATOMS:
+        return kind, _PREC_ATOM
+    if kind == api.SYMBOL or kind == api.DUMMY:
         return expr.name, _PREC_ATOM
-    if expr.is_Number:
+    if kind in _CONSTANT_TEXT:
+        return _CONSTANT_TEXT[kind], _PREC_ATOM if kind != api.NEGATIVE_INFINITY else _PREC_ADD
+    if kind in api.NUMBERS:
         return _print_number(expr)
-    name = type(expr).__name__
-    printer = _PRINTERS.get(name)
+    printer = _PRINTERS.get(kind)
     if printer is not None:
         return printer(expr)
-    if name in _REL_TEXT:
+    if kind in _REL_TEXT:
         left, right = expr.args
-        return f"{_wrap(left, _PREC_REL + 1)} {_REL_TEXT[name]} {_wrap(right, _PREC_REL + 1)}", _PREC_REL
-    if isinstance(expr, se.FunctionSymbol) or expr.is_Function:
-        fname = expr.get_name() if isinstance(expr, se.FunctionSymbol) else _FUNCTION_TEXT.get(name, name)
+        return f"{_wrap(left, _PREC_REL + 1)} {_REL_TEXT[kind]} {_wrap(right, _PREC_REL + 1)}", _PREC_REL
+    if kind == api.CALL or kind in api.MATH_FUNCTIONS:
+        fname = expr.get_name() if kind == api.CALL else kind
         return f"{fname}({', '.join(_print(a)[0] for a in expr.args)})", _PREC_ATOM
-    if expr == se.pi:
-        return "Modelica.Constants.pi", _PREC_ATOM
-    if expr == se.E:
-        return "exp(1)", _PREC_ATOM
     return str(expr), _PREC_ATOM
 
 
@@ -869,8 +844,8 @@ def _print_number(expr) -> tuple[str, int]:
         value = int(expr)
         return str(value), _PREC_ATOM if value >= 0 else _PREC_ADD
     if expr.is_Rational:
-        text = f"{int(expr.get_num_den()[0])}/{int(expr.get_num_den()[1])}"
-        return text, _PREC_MUL
+        num, den = (int(v) for v in expr.get_num_den())
+        return f"{num}/{den}", _PREC_MUL if num >= 0 else _PREC_ADD
     value = float(expr)
     text = repr(value)
     return text, _PREC_ATOM if value >= 0 else _PREC_ADD
@@ -884,7 +859,7 @@ def _wrap(expr, minimum: int) -> str:
 def _is_negative_term(term) -> bool:
     if term.is_Number:
         return float(term) < 0
-    if isinstance(term, se.Mul):
+    if api.kind(term) == api.MUL:
         coefficient = term.args[0]
         return coefficient.is_Number and float(coefficient) < 0
     return False
@@ -919,7 +894,7 @@ def _print_mul(expr) -> tuple[str, int]:
                 denominator.append(den)
                 continue
             numerator.append(factor)
-        elif isinstance(factor, se.Pow) and factor.args[1].is_Number and float(factor.args[1]) < 0:
+        elif api.kind(factor) == api.POW and factor.args[1].is_Number and float(factor.args[1]) < 0:
             base, exponent = factor.args
             denominator.append(base if exponent == -1 else se.Pow(base, -exponent))
         else:
@@ -958,15 +933,15 @@ def _print_piecewise(expr) -> tuple[str, int]:
 
 
 def _print_logic(expr) -> tuple[str, int]:
-    name = type(expr).__name__
-    if name == "Not":
+    kind = api.kind(expr)
+    if kind == api.NOT:
         return f"not {_wrap(expr.args[0], _PREC_NOT)}", _PREC_NOT
-    op, prec = (" and ", _PREC_AND) if name == "And" else (" or ", _PREC_OR)
+    op, prec = (" and ", _PREC_AND) if kind == api.AND else (" or ", _PREC_OR)
     parts = sorted(_wrap(a, prec + 1) for a in expr.args)
     return op.join(parts), prec
 
 
 _PRINTERS = {
-    "Add": _print_add, "Mul": _print_mul, "Pow": _print_pow, "Piecewise": _print_piecewise,
-    "And": _print_logic, "Or": _print_logic, "Not": _print_logic,
+    api.ADD: _print_add, api.MUL: _print_mul, api.POW: _print_pow, api.PIECEWISE: _print_piecewise,
+    api.AND: _print_logic, api.OR: _print_logic, api.NOT: _print_logic,
 }

@@ -25,6 +25,9 @@ import json
 import re
 from dataclasses import dataclass, field
 
+import symengine as se
+
+from . import symengine_api as api
 from .pycode import FUNCTIONS, TRANSPARENT, Printer, UnsupportedExpression
 
 MIN_GROUP = 32
@@ -37,10 +40,10 @@ NUMPY_FUNCTIONS = {
     "sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "asin": "np.arcsin", "acos": "np.arccos",
     "atan": "np.arctan", "sinh": "np.sinh", "cosh": "np.cosh", "tanh": "np.tanh", "asinh": "np.arcsinh",
     "acosh": "np.arccosh", "atanh": "np.arctanh", "log": "np.log", "floor": "np.floor",
-    "ceiling": "np.ceil", "Abs": "np.abs", "sign": "np.sign", "atan2": "np.arctan2", "Max": "np.maximum",
-    "Min": "np.minimum",
+    "ceil": "np.ceil", "abs": "np.abs", "sign": "np.sign", "atan2": "np.arctan2", "max": "np.maximum",
+    "min": "np.minimum",
 }
-"""symengine function class name -> numpy ufunc (elementwise over the group)."""
+"""Kind of a math function -> numpy ufunc (elementwise over the group)."""
 
 _LEAF = re.compile(r"(y|yp|p|u)\[(\d+)\]")
 # A leaf is printed before numbering as `\x01kind:index\x02` (control characters are never in code).
@@ -49,6 +52,9 @@ _ARRAY = {"y": "_Y", "yp": "_YP", "p": "_P", "u": "_U"}
 """Leaf kind -> name of the numpy array in the generated function."""
 ARRAYS_LINE = "    _Y = y; _YP = yp; _P = p; _U = u"
 """Keeps the numpy arrays under their own names before the scalar code turns y, yp, p, u into lists."""
+
+
+_HALF = se.Rational(1, 2)
 
 
 class NotVectorizable(Exception):
@@ -88,7 +94,7 @@ class ShapePrinter(Printer):
         """Subexpression -> its sort key (`_key`), memoised like the text."""
         self._shapes: dict = {}
         """Expression -> its `shape`, memoised: many expressions occur more than once."""
-        self._arithmetic = {"Add": self._Add, "Mul": self._Mul, "Pow": self._Pow, "Symbol": self._Symbol}
+        self._arithmetic = {api.ADD: self._add, api.MUL: self._mul, api.POW: self._pow, api.SYMBOL: self._symbol}
         """Kind -> printing method for the kinds that are no numpy function (same as `Printer.print`)."""
 
     def shape(self, expr) -> tuple[str, tuple]:
@@ -100,7 +106,7 @@ class ShapePrinter(Printer):
         """
         if getattr(expr, "is_Number", False):  # most Jacobian entries: constants and single symbols
             return Printer.print(self, expr), ()
-        if type(expr).__name__ == "Symbol":
+        if api.kind(expr) == api.SYMBOL:
             match = _LEAF.fullmatch(self.base.names(expr.name))
             if match is not None:
                 return "{0}", ((match[1], int(match[2])),)
@@ -121,7 +127,7 @@ class ShapePrinter(Printer):
         return self._slot(self.base.names(name))
 
     def print(self, expr) -> str:
-        kind = type(expr).__name__
+        kind = api.kind(expr)
         method = self._arithmetic.get(kind)
         if method is not None:  # the common kinds, without building a method name per node
             return method(expr)
@@ -154,7 +160,7 @@ class ShapePrinter(Printer):
     def _product(self, args) -> str:
         return "(" + " * ".join(self._text(a) for a in args) + ")" if len(args) > 1 else self._text(args[0])
 
-    def _Add(self, expr) -> str:
+    def _add(self, expr) -> str:
         """Negative terms as subtraction: `a - b` is one numpy operation where `a + (-b)` is two."""
         plus, minus = [], []
         for term in self._ordered(expr.args):
@@ -165,31 +171,31 @@ class ShapePrinter(Printer):
         text = " + ".join(plus) if plus else "-" + minus.pop(0)
         return "(" + text + "".join(f" - {m}" for m in minus) + ")"
 
-    def _Mul(self, expr) -> str:
+    def _mul(self, expr) -> str:
         args = self._ordered(expr.args)
-        if type(args[0]).__name__ == "NegativeOne":  # symengine's -1 (a comparison with -1 sympifies it)
+        if api.kind(args[0]) == api.INTEGER and args[0] == -1:
             return "(-" + self._product(args[1:]) + ")"
         return self._product(args)
 
-    def _Pow(self, expr) -> str:
+    def _pow(self, expr) -> str:
         base, exponent = expr.args
-        kind = type(exponent).__name__  # symengine's singletons by type: comparisons sympify their operand
-        if type(base).__name__ == "Exp1":
+        kind = api.kind(exponent)
+        if api.kind(base) == api.E:
             return f"np.exp({self._text(exponent)})"
-        if kind == "Half":
+        if kind == api.RATIONAL and exponent == _HALF:
             return f"np.sqrt({self._text(base)})"
-        if kind == "NegativeOne":
+        if kind == api.INTEGER and exponent == -1:
             return f"(1.0 / {self._text(base)})"
         if exponent.is_integer and abs(int(exponent)) <= 4:
             return f"({self._text(base)} ** {int(exponent)})"
         return f"np.power({self._text(base)}, {self._text(exponent)})"
 
-    def _Piecewise(self, expr) -> str:
+    def _piecewise(self, expr) -> str:
         args = expr.args
         pairs = [(args[i], args[i + 1]) for i in range(0, len(args), 2)]
         text = "nan"
         for value, condition in reversed(pairs):
-            if condition.__class__.__name__ == "BooleanTrue":
+            if api.kind(condition) == api.TRUE:
                 text = self.print(value)
             else:
                 text = f"np.where({self.print(condition)}, {self.print(value)}, {text})"
@@ -200,18 +206,16 @@ class ShapePrinter(Printer):
             return f"({self._slot(self.base.frozen[expr])} > 0.5)"
         return super()._relation(expr)
 
-    _StrictLessThan = _LessThan = _Equality = _Unequality = _relation
-
-    def _And(self, expr) -> str:
+    def _and(self, expr) -> str:
         return "np.logical_and.reduce([" + ", ".join(self.print(a) for a in expr.args) + "])"
 
-    def _Or(self, expr) -> str:
+    def _or(self, expr) -> str:
         return "np.logical_or.reduce([" + ", ".join(self.print(a) for a in expr.args) + "])"
 
-    def _Not(self, expr) -> str:
+    def _not(self, expr) -> str:
         return f"np.logical_not({self.print(expr.args[0])})"
 
-    def _FunctionSymbol(self, expr) -> str:
+    def _call(self, expr) -> str:
         if expr in self.base.frozen:  # initial(): held in p like a relation
             return f"({self._slot(self.base.frozen[expr])} > 0.5)"
         name = expr.get_name()
@@ -224,7 +228,7 @@ def _is_negative(term) -> bool:
     """A negative number, or a product with a negative numeric coefficient (printed after a minus)."""
     if getattr(term, "is_Number", False):
         return float(term) < 0
-    if type(term).__name__ == "Mul":
+    if api.kind(term) == api.MUL:
         first = term.args[0]
         return getattr(first, "is_Number", False) and float(first) < 0
     return False

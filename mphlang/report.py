@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from .compiler.flat import Variability
+from .compiler.symbolic import to_modelica
 
 
 def check_report(flat, structured) -> dict:
@@ -27,7 +28,7 @@ def check_report(flat, structured) -> dict:
         "algebraics": [s.name for s in layout.algebraics],
         "closed_form": closed_form,
         "differentiated": [
-            {"equation": d.equation.text or str(d.equation.residual), "times": d.times,
+            {"equation": d.equation.text or to_modelica(d.equation.residual), "times": d.times,
              "origin": d.equation.origin.describe(),
              "location": str(d.equation.span) if d.equation.span else ""}
             for d in structured.differentiated
@@ -44,7 +45,7 @@ def check_report(flat, structured) -> dict:
             "fixed": _fixed_names(structured),
             "chosen": list(structured.init.chosen),
             "zero_start": list(structured.init.zero_start),
-            "equations": [eq.text or str(eq.residual) for eq in structured.init.equations],
+            "equations": [eq.text or to_modelica(eq.residual) for eq in structured.init.equations],
             "guessed": list(structured.init.guessed),
         },
     }

@@ -23,6 +23,7 @@ import symengine as se
 
 from .. import symbolic
 from ..flat import FlatEquation, FlatModel, FlatVariable, Variability
+from .. import symengine_api as api
 
 
 @dataclass(frozen=True)
@@ -91,7 +92,7 @@ class _SignedUnionFind:
 
 def _classify(residual: se.Basic, unknown: set[se.Symbol], known: set[se.Symbol]):
     """('pair', a, b, sign) for a = sign*b; ('known', a, value) for a = known expr; else None."""
-    terms = residual.args if isinstance(residual, se.Add) else (residual,)
+    terms = residual.args if api.kind(residual) == api.ADD else (residual,)
     unknown_terms, rest = [], []
     for term in terms:
         symbols = term.free_symbols
@@ -115,11 +116,11 @@ def _classify(residual: se.Basic, unknown: set[se.Symbol], known: set[se.Symbol]
 
 def _unit_term(term: se.Basic, unknown: set[se.Symbol]) -> tuple[int, se.Symbol | None]:
     """(+-1, symbol) when `term` is `symbol` or `-symbol`, else (0, None)."""
-    if isinstance(term, se.Symbol) and term in unknown:
+    if api.kind(term) == api.SYMBOL and term in unknown:
         return 1, term
-    if isinstance(term, se.Mul) and len(term.args) == 2:
+    if api.kind(term) == api.MUL and len(term.args) == 2:
         coeff, symbol = term.args
-        if isinstance(symbol, se.Symbol) and symbol in unknown and coeff in (1, -1):
+        if api.kind(symbol) == api.SYMBOL and symbol in unknown and coeff in (1, -1):
             return int(coeff), symbol
     return 0, None
 
@@ -247,10 +248,10 @@ def _alias_derivative(value: se.Basic, constants: set) -> se.Basic:
     present = value.free_symbols
     if symbolic.TIME not in present and present <= constants:
         return se.Integer(0)
-    if isinstance(value, se.Symbol) and _plain_variable(value):
+    if api.kind(value) == api.SYMBOL and _plain_variable(value):
         return symbolic.der(value)
-    if isinstance(value, se.Mul) and len(value.args) == 2 and value.args[0] in (1, -1) \
-            and isinstance(value.args[1], se.Symbol) and _plain_variable(value.args[1]):
+    if api.kind(value) == api.MUL and len(value.args) == 2 and value.args[0] in (1, -1) \
+            and api.kind(value.args[1]) == api.SYMBOL and _plain_variable(value.args[1]):
         return value.args[0] * symbolic.der(value.args[1])
     return symbolic.time_derivative(value, constants)
 

@@ -17,6 +17,7 @@ from ...lang.diagnostics import error
 from .. import symbolic
 from ..flat import FlatModel, Variability
 from .alias import Alias, substitute
+from .. import symengine_api as api
 
 
 def when_assigned(flat: FlatModel) -> set[str]:
@@ -84,7 +85,7 @@ def _collapse(expr):
     if not args:
         return expr
     collapsed = [_collapse(a) if isinstance(a, se.Basic) else a for a in args]
-    if isinstance(expr, se.Piecewise):
+    if api.kind(expr) == api.PIECEWISE:
         values = collapsed[0::2]
         if all(v == values[0] for v in values[1:]):
             return values[0]

@@ -105,9 +105,9 @@ def differentiate(equations: list[FlatEquation], reduction, space: VariableSpace
         source = result[e]
         residual = symbolic.time_derivative(source.residual, space.known)
         times = _times(source) + 1
-        root = source.origin.detail.split(" of ", 1)[-1] if times > 1 else (source.text or str(source.residual))
+        root = source.origin.detail.split(" of ", 1)[-1] if times > 1 else (source.text or symbolic.to_modelica(source.residual))
         origin = Origin(OriginKind.DIFFERENTIATED, source.origin.component, f"d^{times}/dt^{times} of {root}")
-        result[target] = FlatEquation(residual, origin, source.span, f"der({source.text or source.residual})")
+        result[target] = FlatEquation(residual, origin, source.span, f"der({source.text or symbolic.to_modelica(source.residual)})")
     missing = [i for i, eq in enumerate(result) if eq is None]
     assert not missing, f"index reduction left equations {missing} undefined"
     return result

@@ -16,19 +16,19 @@ INTEGER_ONLY = {"graph", "matching", "pantelides", "dummy", "blt", "tearing", "d
 SYMBOLIC = {"sympy", "symengine"}
 
 
-def _module_of(path: Path) -> str:
+def _module_of(path: Path, root: Path = ROOT) -> str:
     """Dotted module name under the `mphlang` namespace (e.g. `compiler.structure.blt`)."""
-    rel = path.relative_to(ROOT).with_suffix("")
+    rel = path.relative_to(root).with_suffix("")
     parts = list(rel.parts)
     if parts[-1] == "__init__":
         parts.pop()
     return ".".join(parts)
 
 
-def _imports(path: Path) -> list[str]:
+def _imports(path: Path, root: Path = ROOT) -> list[str]:
     """Every module imported by `path`, relative imports resolved to our stage names."""
     tree = ast.parse(path.read_text(), filename=str(path))
-    package = _module_of(path).split(".")
+    package = _module_of(path, root).split(".")
     if path.name != "__init__.py":
         package = package[:-1]
     names = []
@@ -114,11 +114,78 @@ def test_no_stage_imports_the_api_package(stage):
 
 
 def test_the_checker_sees_a_crossing_import(tmp_path):
-    """The rule machinery itself must be able to fail."""
-    bad = ROOT / "runtime" / "_probe_bad_import.py"
+    """The rule machinery itself must be able to fail (on a probe laid out like our tree)."""
+    bad = tmp_path / "runtime" / "_probe_bad_import.py"
+    bad.parent.mkdir()
     bad.write_text("from ..compiler import flat\nimport sympy\n")
-    try:
-        names = _imports(bad)
-    finally:
-        bad.unlink()
+    names = _imports(bad, root=tmp_path)
     assert "compiler" in names and "sympy" in names
+
+
+# ---------------------------------------------------------------- the symbolic engine behind one adapter
+
+ADAPTER = ROOT / "compiler" / "symengine_api.py"
+ENGINE_ALIASES = {"se", "symengine"}
+
+
+def _engine_kind_tests(path: Path) -> list[str]:
+    """Places in `path` that decide what kind an expression is without the adapter: a class *name*
+    (`type(x).__name__`, `x.__class__`), `isinstance` on an engine class other than `Basic`, or an
+    import of the engine's private modules (`symengine.lib...`)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found = []
+    for node in ast.walk(tree):
+        where = f"{path.name}:{getattr(node, 'lineno', 0)}"
+        if isinstance(node, ast.Attribute) and node.attr == "__name__" and isinstance(node.value, ast.Call) \
+                and isinstance(node.value.func, ast.Name) and node.value.func.id == "type":
+            found.append(f"{where}: type(...).__name__")
+        elif isinstance(node, ast.Attribute) and node.attr == "__class__":
+            found.append(f"{where}: .__class__")
+        elif isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "isinstance" \
+                and len(node.args) == 2:
+            classes = node.args[1].elts if isinstance(node.args[1], ast.Tuple) else [node.args[1]]
+            for cls in classes:
+                if isinstance(cls, ast.Attribute) and isinstance(cls.value, ast.Name) \
+                        and cls.value.id in ENGINE_ALIASES and cls.attr != "Basic":
+                    found.append(f"{where}: isinstance(..., {cls.value.id}.{cls.attr})")
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("symengine."):
+            found.append(f"{where}: from {node.module} import ...")
+    return found
+
+
+def _printed_text_tests(path: Path) -> list[str]:
+    """`"<" in str(expr)`-style decisions: membership tests on the printed text of a value."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Compare) and any(isinstance(op, (ast.In, ast.NotIn)) for op in node.ops):
+            for side in node.comparators:
+                if isinstance(side, ast.Call) and isinstance(side.func, ast.Name) and side.func.id in ("str", "repr"):
+                    found.append(f"{path.name}:{node.lineno}: ... in {side.func.id}(...)")
+    return found
+
+
+def _engine_users() -> list[Path]:
+    """Our modules that import the symbolic engine (sympy or symengine), but the adapter."""
+    return [path for stage in STAGES for path in _sources(stage)
+            if path != ADAPTER and any(name.split(".")[0] in SYMBOLIC for name in _imports(path))]
+
+
+def test_expression_kinds_are_decided_by_the_adapter_only():
+    """symengine renames classes between releases (0.16: `FunctionSymbol` -> `AppliedUndef`):
+    one module maps its public classes to our kinds, by `isinstance`."""
+    assert [hit for path in _engine_users() for hit in _engine_kind_tests(path)] == []
+
+
+def test_no_decision_reads_printed_text():
+    """A release may print an expression differently; code and events must not depend on it."""
+    assert [hit for path in _engine_users() for hit in _printed_text_tests(path)] == []
+
+
+def test_the_adapter_checks_can_fail(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text("import symengine as se\nfrom symengine.lib.symengine_wrapper import Boolean\n"
+                     "k = type(x).__name__\nb = isinstance(x, se.FunctionSymbol)\nc = x.__class__\n"
+                     "d = '<' not in str(x)\ne = isinstance(x, se.Basic)\n")
+    assert len(_engine_kind_tests(probe)) == 4
+    assert len(_printed_text_tests(probe)) == 1
