@@ -61,6 +61,7 @@ SPEC_COMPONENTS = {
         "Integrator": "k y_start u y", "Derivative": "k T u y", "FirstOrder": "k T y_start u y",
         "SecondOrder": "k w D u y", "PI": "k T u y", "PID": "k Ti Td Nd u y", "TransferFunction": "b a u y",
         "StateSpace": "A B C D u y", "Limiter": "uMax uMin u y", "Table1D": "table u y",
+        "Table2D": "table smoothness u1 u2 y", "MatrixGain": "K u y",
     },
     "Planar": {
         "Frame": "x y phi fx fy tau", "Fixed": "r phi frame", "Body": "m I g frame_a",
@@ -77,7 +78,7 @@ SI_TYPES = ("Voltage Current Resistance Conductance Capacitance Inductance Lengt
 # Plain-Real parameters that are dimensionless or whose unit depends on the use (signals, matrices).
 UNITLESS_PARAMETERS = {"k", "k1", "k2", "Cd", "kappa", "Maxexp", "ratio", "Nd", "D", "b", "a", "A", "B", "C",
                        "table", "height", "offset", "amplitude", "y_start", "yd_start", "x_start", "xi_start",
-                       "xd_start", "uMax", "uMin"}
+                       "xd_start", "uMax", "uMin", "K", "grid"}
 
 
 def _module(path: Path) -> ast.Module:
