@@ -1,22 +1,22 @@
-"""`generate(structured) -> CompiledModel`: Python source for F, its Jacobians and the outputs.
+"""`generate(structured) -> CompiledModel`: the Python back end, a printer of the SolveIR.
 
-The generated module is standalone (numpy plus `mphlang.runtime.system`);
-`mph compile` writes it to disk and the API caches it, keyed by the
-model's sources. Layout of the vectors the functions take:
+`solveir.build` causalises the structure stage's system; this module prints
+the SolveIR as a standalone Python module (numpy plus
+`mphlang.runtime.system`); `mph compile` writes it to disk and the API
+caches it, keyed by the model's sources. Layout of the vectors the
+functions take (the IR's typed vectors, as the Python realisation packs them):
 
-- `y`, `yp`: the solver's unknowns and their derivatives (`Layout`),
-- `p`: every parameter and constant, then the discrete variables;
+- `y`, `yp`: the solver's unknowns and their derivatives,
+- `p`: the parameters and constants, then the discrete variables, then the
+  held relations (one array: the runtime writes the last two at events);
   `param_update(p)` recomputes parameters bound to other parameters,
 - `u`: the top-level inputs, `t`: time.
 
-The Jacobian is exact: each incident symbol of each residual is
-differentiated symbolically; common subexpressions of all entries are
-shared (symengine `cse`). Values come in the order of fixed sparsity
-patterns, so the solver builds its sparse matrices without searching.
-
-Expressions of one shape (one source equation over a component array or a
-`for` loop) are evaluated by one numpy statement over slices or index
-arrays (`vectorize.py`); the rest stays scalar Python with shared
+The Jacobian entries come from the IR (exact symbolic derivatives in fixed
+patterns); common subexpressions of all entries are shared (symengine
+`cse`). Expressions of one shape (one source equation over a component
+array or a `for` loop) are evaluated by one numpy statement over slices or
+index arrays (`vectorize.py`); the rest stays scalar Python with shared
 subexpressions, reading only the elements it uses.
 """
 
@@ -27,21 +27,17 @@ import hashlib
 import json
 import linecache
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
-import numpy as np
 import symengine as se
 
 from ..lang.diagnostics import error
-from . import symbolic
+from . import solveir, symbolic
 from . import symengine_api as api
-from .flat import Variability
-from .parameters import dependency_order, evaluate, parameter_values
 from .eventcode import event_source
-from .events import plan_events, relation_descriptions
 from .pycode import PRELUDE, Printer, UnsupportedExpression
 from .vectorize import ARRAYS_LINE, GatheredLeaves, IndexTable, group_by_shape, group_statement, needs_errstate
-from .structure.explicit import eliminate_explicit
+from .structure.explicit import solver_system
 from .structure.structured import StructuredDAE
 
 
@@ -58,67 +54,43 @@ class CompiledModel:
     timings: dict[str, float] = field(default_factory=dict)
     generated: StructuredDAE | None = None
     """The system the code computes: `structured` without its closed-form algebraics."""
+    ir: solveir.SolveIR | None = None
+    """What was printed."""
 
 
 @dataclass(frozen=True)
-class _Plan:
-    """Where every symbol lives in the generated code."""
+class Names:
+    """Where every name of the IR lives in the generated code (flat name -> `y[3]`, `p[12]`, ...)."""
 
-    y: list
-    yp_of: dict
-    """Derivative symbol -> index into yp."""
-    params: list
-    """FlatVariables in p order (parameters and constants in dependency order, then discrete)."""
-    inputs: list
-    names: dict[str, str]
-    y_columns: dict = field(default_factory=dict)
-    """Symbol -> column of dF/dy (`_state_links`: not the symbol of a state that is also a y')."""
-    links: tuple = ()
-    """Residual rows appended to F: y'_x - y_{der(x)} for each state der(x) (`_state_links`)."""
+    code_of: dict
 
-    def code(self, name: str) -> str:
-        if name in self.names:
-            return self.names[name]
-        if name.startswith("pre(") and name[4:-1] in self.names:
-            return self.names[name[4:-1]]  # continuous time: pre(x) is x
+    def __call__(self, name: str) -> str:
+        code = self.code_of.get(name)
+        if code is not None:
+            return code
+        if name.startswith("pre(") and name[4:-1] in self.code_of:
+            return self.code_of[name[4:-1]]  # continuous time: pre(x) is x
         raise UnsupportedExpression(f"the symbol `{name}` has no place in the generated code")
 
 
-def _plan(structured: StructuredDAE) -> _Plan:
-    flat = structured.flat
-    layout = structured.layout
-    params = dependency_order(flat.parameters())
-    params += [v for v in structured.variables.values() if v.variability == Variability.DISCRETE
-               and v.name not in structured.aliases]
-    inputs = flat.inputs()
-    names = {"time": "t"}
-    names.update({s.name: f"y[{i}]" for i, s in enumerate(layout.y)})
-    names.update({s.name: f"yp[{i}]" for s, i in layout.derivative_index.items()})
-    names.update({v.name: f"p[{k}]" for k, v in enumerate(params)})
-    names.update({v.name: f"u[{k}]" for k, v in enumerate(inputs)})
-    y_columns, links = _state_links(layout, names)
-    return _Plan(list(layout.y), dict(layout.derivative_index), params, inputs, names, y_columns, links)
+def names_of(ir: solveir.SolveIR) -> Names:
+    """The code of every symbol: y, y', p (parameters, discrete), u, time, and the state links' y_j."""
+    code = {"time": "t"}
+    code.update({u.name: f"y[{i}]" for i, u in enumerate(ir.unknowns)})
+    derivative_of = dict(ir.derivatives)
+    code.update({name: f"yp[{i}]" for name, i in ir.derivatives})
+    for j, unknown in enumerate(ir.unknowns):
+        if unknown.name in derivative_of:  # a state that is the derivative of another state
+            code[f"{unknown.name}#y"] = f"y[{j}]"
+    for k, name in enumerate([q.name for q in ir.parameters] + [d.name for d in ir.discrete]):
+        code[name] = f"p[{k}]"
+    code.update({v.name: f"u[{k}]" for k, v in enumerate(ir.inputs)})
+    return Names(code)
 
 
-def _state_links(layout, names: dict[str, str]) -> tuple[dict, tuple]:
-    """dF/dy columns, and one residual row per state that is the derivative of another state.
-
-    When der(der(x)) appears and neither derivative is a dummy, x and der(x) are both states:
-    the symbol der(x) is y'_x (the equations read it there) and also a component y_j of its
-    own, whose derivative is der(der(x)). Nothing else ties y_j to y'_x, so F would have one
-    row fewer than y has components (a structurally singular Newton matrix); the row
-    y'_x - y_j = 0 is that missing equation, the usual reduction to first order.
-    """
-    y_columns, links = {}, []
-    for j, symbol in enumerate(layout.y):
-        if symbol not in layout.derivative_index:
-            y_columns[symbol] = j
-            continue
-        as_state = se.Symbol(f"{symbol.name}#y")  # y_j; the symbol der(x) itself means y'_x
-        names[as_state.name] = f"y[{j}]"
-        y_columns[as_state] = j
-        links.append(symbol - as_state)
-    return y_columns, tuple(links)
+def relation_offset(ir: solveir.SolveIR) -> int:
+    """Index in p of the first held relation (after the parameters and the discrete variables)."""
+    return len(ir.parameters) + len(ir.discrete)
 
 
 def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
@@ -128,7 +100,12 @@ def generate(structured: StructuredDAE, explicit: bool = True) -> CompiledModel:
     removed from the system and computed as outputs (`eliminate_explicit`).
     """
     with _cyclic_gc_paused():
-        return _generate(structured, explicit)
+        reduced = solver_system(structured, explicit)
+        ir = solveir.build_reduced(reduced, structured)
+        source = print_python(ir)
+        namespace = load_source(source, structured.flat.name)
+        system = namespace["make_system"](source)
+        return CompiledModel(source, system, structured, generated=reduced, ir=ir)
 
 
 @contextmanager
@@ -149,135 +126,40 @@ def _cyclic_gc_paused():
             gc.enable()
 
 
-def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
-    full = structured
-    structured = solver_system(structured, explicit)
-    plan = _plan(structured)
-    solved = {s.symbol: s.value for s in structured.explicit}
-    events = plan_events(structured, {symbolic.var(v.name) for v in plan.params
-                                      if v.variability != Variability.DISCRETE},
-                         relation_descriptions(full, solved) if solved else None)
-    offset = len(plan.params)
-    printer = Printer(plan.code, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
-    residuals = [eq.residual for eq in structured.equations] + list(plan.links)
-    derivatives: dict = {}  # (residual, symbol) -> derivative, from the Jacobian for refine_start
-    outputs = _outputs(structured, plan)  # every flat unknown not in y (aliases, closed-form algebraics)
+def print_python(ir: solveir.SolveIR) -> str:
+    """The generated module of `ir` (see module docstring)."""
+    names = names_of(ir)
+    offset = relation_offset(ir)
+    printer = Printer(names, frozen={r.expression: f"p[{offset + k}]" for k, r in enumerate(ir.relations)})
     try:
         parts = [
             PRELUDE + "import json\n",
-            _function("residual", residuals, printer),
-            _jacobian_function("jacobian", residuals, plan, printer, derivatives=derivatives),
-            _function("outputs", outputs[1], printer),
-            _init_functions(structured, plan, printer),
-            _simplified_functions(structured, plan, printer),
-            _start_function(structured, plan, printer),
-            _refine_function(structured, plan, printer, derivatives),
-            _param_update_function(plan, printer),
-            event_source(structured, plan, _function, events),
-            _relation_values_function(events.frozen, plan),
-            _metadata(structured, plan, len(events.frozen), outputs[0]),
+            _function("residual", [eq.residual for eq in ir.equations], printer),
+            _jacobian_function("jacobian", ir.jacobian, len(ir.unknowns), printer),
+            _function("outputs", [output.value for output in ir.outputs], printer),
+            _init_functions(ir, printer),
+            _simplified_functions(ir, printer),
+            _start_function(ir, printer),
+            _refine_function(ir, printer),
+            _param_update_function(ir, printer),
+            event_source(ir, names, _function),
+            _relation_values_function(ir, names),
+            _metadata(ir),
             MAKE_SYSTEM,
         ]
     except (UnsupportedExpression, symbolic.NotDifferentiable) as exc:
         raise error("EC001", f"code generation failed: {exc}") from None
-    source = "\n\n".join(parts)
-    namespace = load_source(source, structured.flat.name)
-    system = namespace["make_system"](source)
-    system.reselect = reselector(lambda: full)
-    return CompiledModel(source, system, full, generated=structured)
+    return "\n\n".join(parts)
 
 
-def _relation_values_function(frozen, plan: _Plan) -> str:
+def _relation_values_function(ir: solveir.SolveIR, names: Names) -> str:
     """`relation_values(t, y, yp, p, u, initial=False)`: the values (1.0 or 0.0) of the held relations
     and `initial()` calls at a point; the runtime passes initial=True during the initialization."""
+    frozen = [r.expression for r in ir.relations]
     calls = {r: "initial" for r in frozen if api.is_call(r)}  # printed `(initial > 0.5)`
     values = [r if r in calls else se.Piecewise((1.0, r), (0.0, True)) for r in frozen]
-    source = _function("relation_values", values, Printer(plan.code, frozen=calls))
+    source = _function("relation_values", values, Printer(names, frozen=calls))
     return source.replace("def relation_values(t, y, yp, p, u):", "def relation_values(t, y, yp, p, u, initial=False):")
-
-
-def reselector(get_structured):
-    """The `DAESystem.reselect` callback: values by name -> the system with new dummies, or None.
-
-    `get_structured()` gives the StructuredDAE the system was generated from
-    (computed lazily for a model loaded from the code cache). Systems are
-    cached per selection, so switching back and forth compiles each once.
-    """
-    from .structure.analyze import reselect
-
-    systems: dict = {}
-
-    def switch(values: dict):
-        candidate = reselect(get_structured(), values)
-        if candidate is None:
-            return None
-        key = tuple(s.name for s in candidate.layout.dummy_derivatives)
-        if key not in systems:
-            systems[key] = generate(candidate).system
-        return systems[key]
-    return switch
-
-
-def solver_system(structured: StructuredDAE, explicit: bool = True) -> StructuredDAE:
-    """The system the code computes: `structured` without its closed-form algebraics
-    (`eliminate_explicit`, skipped without `explicit`), with only the state-selection groups the
-    runtime monitors, whose rows and unknowns are kept as they are.
-
-    Nothing in those rows is substituted, so the run-time test of a choice (the conditioning
-    of d rows / d candidates) reads the same matrix the structure stage chose from; with
-    closed-form values substituted it would judge other, total derivatives and keep asking
-    for a choice the structure stage does not change.
-    """
-    context = structured.selection_context
-    unknown = _unknown_symbols(context)
-    watched = [g for g in (structured.state_groups if context is not None else ())
-               if not _constant_block(structured, g, context, unknown)]  # a linear constraint never degrades
-    reduced = structured
-    if explicit:
-        rows = {row for g in watched for row in g.eqs}
-        symbols = {context.space.symbols[v] for g in watched for v in g.candidates}
-        symbols.update(s for row in rows for s in structured.equations[row].residual.free_symbols & unknown)
-        reduced = eliminate_explicit(structured, rows, symbols)
-    keys = {_group_key(g) for g in watched}
-    return replace(reduced, state_groups=tuple(g for g in reduced.state_groups if _group_key(g) in keys))
-
-
-def _group_key(group) -> tuple:
-    """A group's identity across row renumbering."""
-    return group.candidates, group.level, group.block
-
-
-def _state_groups(structured: StructuredDAE) -> list[dict]:
-    """Dummy-derivative groups as rows and (y or yp, index) columns, for run-time monitoring."""
-    context = structured.selection_context
-    if context is None:
-        return []
-    layout = structured.layout
-    y_index = {s.name: i for i, s in enumerate(layout.y)}
-    yp_index = {s.name: i for s, i in layout.derivative_index.items()}
-    groups = []
-    for group in structured.state_groups:  # those `solver_system` keeps: every level can go singular
-        names = [context.space.symbols[v].name for v in group.candidates]
-        columns = [["yp", yp_index[n]] if n in yp_index else ["y", y_index[n]] for n in names]
-        chosen = [k for k, v in enumerate(group.candidates) if v in group.chosen]
-        groups.append({"rows": list(group.eqs), "columns": columns, "chosen": chosen})
-    return groups
-
-
-def _unknown_symbols(context) -> set:
-    """The unknowns of the structure stage and time: what a constant block must not depend on."""
-    return set(context.space.symbols) | {symbolic.TIME} if context is not None else set()
-
-
-def _constant_block(structured: StructuredDAE, group, context, unknown: set) -> bool:
-    """Whether d(group equations)/d(candidates) depends on parameters only (so it cannot degrade)."""
-    for row in group.eqs:
-        residual = structured.equations[row].residual
-        for v in group.candidates:
-            entry = symbolic.differentiate(residual, context.space.symbols[v])
-            if entry.free_symbols & unknown or any(symbolic.is_der(s) for s in entry.free_symbols):
-                return False
-    return True
 
 
 def load_source(source: str, model_name: str) -> dict:
@@ -371,36 +253,8 @@ def _guarded(body: list[str], fallback: str) -> list[str]:
             "    except (ZeroDivisionError, ValueError, OverflowError):", f"        return {fallback}"]
 
 
-def _jacobian_entries(residuals, rows_of, columns, derivatives: dict | None = None):
-    """Per column map of `columns`: ((rows, cols) pattern, derivative expressions) of dF/d(the
-    symbols it maps), entries by residual, then by symbol name. Each residual's incident symbols
-    are differentiated in one `symbolic.partials` call; `derivatives` collects every
-    (residual, symbol) -> derivative for later users (`_refine_function`)."""
-    entries = [([], [], []) for _ in columns]
-    for i, residual in enumerate(residuals):
-        incident = []
-        for symbol in sorted(residual.free_symbols, key=lambda s: s.name):
-            for k, column in enumerate(columns):
-                j = column(symbol)
-                if j is not None:
-                    incident.append((k, j, symbol))
-                    break
-        for (k, j, symbol), derivative in zip(incident, symbolic.partials(residual, [s for _, _, s in incident])):
-            if derivatives is not None:
-                derivatives[residual, symbol] = derivative
-            if derivative == 0:
-                continue
-            rows, cols, exprs = entries[k]
-            rows.append(rows_of(i))
-            cols.append(j)
-            exprs.append(derivative)
-    return entries
-
-
-def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_offset: int = 0,
-                       derivatives: dict | None = None) -> str:
-    (ry, cy, ey), (rp, cp, ep) = _jacobian_entries(residuals, lambda i: i + row_offset,
-                                                   (plan.y_columns.get, plan.yp_of.get), derivatives)
+def _jacobian_function(name: str, jac: solveir.Jacobian, n: int, printer: Printer) -> str:
+    ey, ep = list(jac.y_values), list(jac.yp_values)
     table = IndexTable(f"_{name.upper()}_IX")
     body = _vector_body(ey + ep, "_v", printer, table)
     if body is None:
@@ -414,9 +268,8 @@ def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_
         unpack = ARRAYS_LINE
     return "\n".join([
         *_table_lines(table),
-        f"{name.upper()}_Y_PATTERN = {_json_literal([ry, cy])}",
-        f"{name.upper()}_YP_PATTERN = {_json_literal([rp, cp])}",
-        f"{name.upper()}_CONSTANT_IN_SOLVED = {_constant_in_solved(cy, ey, cp, ep, plan)}",
+        f"{name.upper()}_Y_PATTERN = {_json_literal([list(jac.y_rows), list(jac.y_cols)])}",
+        f"{name.upper()}_YP_PATTERN = {_json_literal([list(jac.yp_rows), list(jac.yp_cols)])}",
         "",
         "",
         f"def {name}(t, y, yp, p, u):",
@@ -425,113 +278,73 @@ def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_
     ])
 
 
-def _constant_in_solved(cy, ey, cp, ep, plan: _Plan) -> bool:
-    """Whether F is linear in (y' of the states, algebraic y) with a matrix of parameters only:
-    then one Newton step from any point solves F = 0 for them (`runtime.projection`)."""
-    known = {symbolic.var(v.name) for v in plan.params if v.variability != Variability.DISCRETE}
-    differential = set(plan.yp_of.values())
-    entries = [e for c, e in zip(cy, ey) if c not in differential] + \
-        [e for c, e in zip(cp, ep) if c in differential]
-    return all(e.free_symbols <= known for e in entries)
-
-
 def _json_literal(data) -> str:
     """Code reading `data` from one JSON string: compiling a string is much faster than list displays."""
     return f"json.loads({json.dumps(data, separators=(',', ':'))!r})"
 
 
-def _outputs(structured: StructuredDAE, plan: _Plan) -> tuple[list[str], list]:
-    """Names and expressions of the outputs, in declaration order: every flat unknown not in y
-    (aliases, closed-form algebraics), so results show every name."""
-    in_y = {s.name for s in plan.y}
-    names, exprs = [], []
-    for variable in structured.flat.variables.values():
-        if variable.variability in (Variability.PARAMETER, Variability.CONSTANT) or variable.name in in_y:
-            continue
-        alias = structured.aliases.get(variable.name)
-        if alias is not None:
-            names.append(variable.name)
-            exprs.append(alias.expression())
-        elif variable.top_level and variable.causality == "input":
-            names.append(variable.name)
-            exprs.append(symbolic.var(variable.name))
-    return names, exprs
-
-
-def _init_functions(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
-    residuals = [eq.residual for eq in structured.init.equations]
-    if not residuals:
+def _init_functions(ir: solveir.SolveIR, printer: Printer) -> str:
+    init = ir.initialization
+    if not init.equations:
         return "init_residual = None\ninit_jacobian = None\nINIT_JACOBIAN_Y_PATTERN = INIT_JACOBIAN_YP_PATTERN = None"
-    return _function("init_residual", residuals, printer) + "\n\n\n" + \
-        _jacobian_function("init_jacobian", residuals, plan, printer)
+    return _function("init_residual", [eq.residual for eq in init.equations], printer) + "\n\n\n" + \
+        _jacobian_function("init_jacobian", init.jacobian, len(ir.unknowns), printer)
 
 
-def _simplified_functions(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
-    """`simplified_residual`/`simplified_jacobian` and `simplified_init_*`: F and the initial
-    equations with every `homotopy(actual, simplified)` replaced by `simplified`, same layout.
+def _simplified_functions(ir: solveir.SolveIR, printer: Printer) -> str:
+    """`simplified_residual`/`simplified_jacobian` and `simplified_init_*`: the IR's homotopy start
+    system, same layout; a part without homotopy shares the actual functions.
 
     Consistent initialization starts its continuation s*F_actual + (1 - s)*F_simplified
-    from the solution of these (Modelica §3.7.4.4). Without homotopy they are None, and a
-    group of equations without homotopy shares the actual functions; so a model without
-    homotopy pays one scan of its residuals for this.
+    from the solution of these (Modelica §3.7.4.4). Without homotopy they are None.
     """
-    residuals = [eq.residual for eq in structured.equations] + list(plan.links)
-    init = [eq.residual for eq in structured.init.equations]
-    has_main, has_init = (any(symbolic.has_homotopy(r) for r in group) for group in (residuals, init))
-    if not (has_main or has_init):
+    homotopy = ir.homotopy
+    if homotopy is None:
         return "simplified_residual = simplified_jacobian = None"
-    return "\n\n\n".join([_simplified_group("", residuals, has_main, plan, printer),
-                           _simplified_group("init_", init, has_init, plan, printer)])
+    return "\n\n\n".join([_simplified_group("", homotopy.equations, homotopy.jacobian, ir, printer),
+                           _simplified_group("init_", homotopy.init_equations, homotopy.init_jacobian, ir, printer)])
 
 
-def _simplified_group(prefix: str, residuals, has_homotopy: bool, plan: _Plan, printer: Printer) -> str:
+def _simplified_group(prefix: str, equations, jac, ir: solveir.SolveIR, printer: Printer) -> str:
     """`simplified_{prefix}residual` and `..._jacobian` with their patterns (aliases of the actual
-    ones when `residuals` have no homotopy)."""
+    ones when the part has no homotopy: `equations` is None)."""
     name, upper = f"simplified_{prefix}", f"{prefix.upper()}JACOBIAN"
-    if not has_homotopy:
+    if equations is None:
         return (f"{name}residual, {name}jacobian = {prefix}residual, {prefix}jacobian\n"
                 f"SIMPLIFIED_{upper}_Y_PATTERN = {upper}_Y_PATTERN\n"
                 f"SIMPLIFIED_{upper}_YP_PATTERN = {upper}_YP_PATTERN")
-    simplified = [symbolic.homotopy_simplified(r) for r in residuals]
-    return _function(f"{name}residual", simplified, printer) + "\n\n\n" + \
-        _jacobian_function(f"{name}jacobian", simplified, plan, printer)
+    return _function(f"{name}residual", [eq.residual for eq in equations], printer) + "\n\n\n" + \
+        _jacobian_function(f"{name}jacobian", jac, len(ir.unknowns), printer)
 
 
-def _start_function(structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
+def _start_function(ir: solveir.SolveIR, printer: Printer) -> str:
     """y0(p): start values of y (derivative unknowns and variables without start: 0)."""
-    exprs = []
-    for symbol in plan.y:
-        variable = structured.variables.get(symbol.name)
-        start = variable.start if variable is not None and variable.start is not None else 0
-        exprs.append(se.sympify(start))
-    lines, values = _body(exprs, printer)
+    lines, values = _body([u.start for u in ir.unknowns], printer)
     items = ", ".join(values)
     return "\n".join(["def start_values(p):", "    t = 0.0; y = yp = u = None; p = p.tolist()", *lines,
                       f"    return np.array([{items}], dtype=float)"])
 
 
-def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer, derivatives: dict | None = None) -> str:
-    """refine_start(t, y, yp, p, u): better Newton guesses by one pass along the BLT.
+def _refine_function(ir: solveir.SolveIR, printer: Printer) -> str:
+    """refine_start(t, y, yp, p, u): better Newton guesses by one pass along the blocks.
 
-    Each block of one equation that is linear in its variable (coefficient
-    free of unknowns) is solved exactly, v := v - r/(dr/dv), in BLT order, so
-    later guesses see earlier results (e.g. a gap computed before the
+    Each block of one equation that is linear in its unknown (coefficient
+    free of unknowns) is solved exactly, v := v - r/(dr/dv), in block order,
+    so later guesses see earlier results (e.g. a gap computed before the
     capacitance that divides by it). Other blocks keep their start values.
     """
-    solved = structured.layout.solved_symbols()
-    unknowns = set(solved)  # built once: per block it made code generation quadratic in the size
+    entries = _entries_by_position(ir.jacobian)
+    unknowns = {u.name for u in ir.unknowns} | {name for name, _ in ir.derivatives}
     lines = ["def refine_start(t, y, yp, p, u):", _UNPACK, "    try:"]
-    for block in structured.blocks:
-        if len(block.eqs) != 1:
+    for block in ir.blocks:
+        if len(block.equations) != 1:
             continue
-        residual = structured.equations[block.eqs[0]].residual
-        symbol = solved[block.vars[0]]
-        coefficient = (derivatives or {}).get((residual, symbol))
-        if coefficient is None:
-            coefficient = symbolic.differentiate(residual, symbol)
-        if coefficient == 0 or not coefficient.free_symbols.isdisjoint(unknowns):
+        row, (kind, column) = block.equations[0], block.unknowns[0]
+        coefficient = entries.get((row, kind, column))
+        if coefficient is None or any(s.name in unknowns or s.name.endswith("#y") for s in coefficient.free_symbols):
             continue
-        target = plan.code(symbol.name)
+        target = f"{kind}[{column}]"
+        residual = ir.equations[row].residual
         lines.append(f"        {target} = {target} - ({printer.print(residual)}) / ({printer.print(coefficient)})")
     if lines[-1] == "    try:":
         lines.append("        pass")
@@ -540,47 +353,45 @@ def _refine_function(structured: StructuredDAE, plan: _Plan, printer: Printer, d
     return "\n".join(lines)
 
 
-def _param_update_function(plan: _Plan, printer: Printer) -> str:
+def _entries_by_position(jac: solveir.Jacobian) -> dict:
+    """(row, "y" | "yp", column) -> derivative expression."""
+    entries = {(r, "y", c): v for r, c, v in zip(jac.y_rows, jac.y_cols, jac.y_values)}
+    entries.update({(r, "yp", c): v for r, c, v in zip(jac.yp_rows, jac.yp_cols, jac.yp_values)})
+    return entries
+
+
+def _param_update_function(ir: solveir.SolveIR, printer: Printer) -> str:
     """p -> p with every parameter bound to other parameters recomputed, in dependency order."""
     lines = ["def param_update(p):", "    p = np.array(p, dtype=float); q = p.tolist()"]
-    local = Printer(lambda name: plan.code(name).replace("p[", "q["), printer.calls)
-    for k, variable in enumerate(plan.params):
-        binding = variable.binding
-        if isinstance(binding, se.Basic) and binding.free_symbols:
-            lines.append(f"    q[{k}] = {local.print(binding)}")
+    local = Printer(lambda name: printer.names(name).replace("p[", "q["), printer.calls)
+    for k, parameter in enumerate(ir.parameters):
+        if parameter.binding is not None:
+            lines.append(f"    q[{k}] = {local.print(parameter.binding)}")
     lines.append("    return np.array(q, dtype=float)")
     return "\n".join(lines)
 
 
-def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int, output_names: list[str]) -> str:
-    layout = structured.layout
-    defaults = parameter_values(structured.flat)
-    p0 = [defaults.get(symbolic.var(v.name), float("nan")) for v in plan.params]
-    for k, v in enumerate(plan.params):
-        if v.variability == Variability.DISCRETE or np.isnan(p0[k]):
-            p0[k] = evaluate(v.start, defaults, 0.0)
-    nominal = []
-    for symbol in plan.y:
-        variable = structured.variables.get(symbol.name)
-        value = evaluate(variable.nominal, defaults, 1.0) if variable is not None else 1.0
-        nominal.append(abs(value) if value else 1.0)
+def _metadata(ir: solveir.SolveIR) -> str:
+    n_params = len(ir.parameters)
     meta = {
-        "model": structured.flat.name,
-        "names": [s.name for s in plan.y],
-        "differential": list(layout.differential),
-        "param_names": [v.name for v in plan.params],
-        "p": p0 + [0.0] * n_relations,
-        "nominal": nominal,
-        "fixed": list(structured.init.fixed),
-        "input_names": [v.name for v in plan.inputs],
-        "output_names": output_names,
-        "output_signals": [v.name for v in structured.flat.variables.values()
-                           if v.top_level and v.causality == "output"],
-        "input_defaults": [evaluate(v.start, defaults, 0.0) for v in plan.inputs],
-        "experiment": dict(structured.flat.experiment),
-        "state_groups": _state_groups(structured),
-        "discrete": [sum(1 for v in plan.params if v.variability != Variability.DISCRETE), len(plan.params)],
-        "relations": [len(plan.params), len(plan.params) + n_relations],
+        "model": ir.model,
+        "names": [u.name for u in ir.unknowns],
+        "differential": [u.differential for u in ir.unknowns],
+        "param_names": [q.name for q in ir.parameters] + [d.name for d in ir.discrete],
+        "p": [q.value for q in ir.parameters] + [d.start for d in ir.discrete] + [0.0] * len(ir.relations),
+        "nominal": [u.nominal for u in ir.unknowns],
+        "fixed": list(ir.initialization.fixed),
+        "input_names": [v.name for v in ir.inputs],
+        "output_names": [output.name for output in ir.outputs],
+        "output_signals": list(ir.output_signals),
+        "input_defaults": [v.default for v in ir.inputs],
+        "experiment": dict(ir.experiment),
+        "state_sets": [{"pairs": [list(pair) for pair in s.pairs], "levels": [list(rows) for rows in s.levels],
+                        "candidates": list(s.candidates), "below": list(s.below), "rank": list(s.rank),
+                        "dummies": list(s.dummies)} for s in ir.state_sets],
+        "discrete": [n_params, n_params + len(ir.discrete)],
+        "relations": [relation_offset(ir), relation_offset(ir) + len(ir.relations)],
+        "consistent_linear": ir.consistent_linear,
     }
     return f"METADATA = json.loads({json.dumps(meta)!r})"
 
@@ -591,14 +402,22 @@ def make_system(source=""):
     from dataclasses import replace
 
     try:
-        from mphlang.runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern
+        from mphlang.runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern, StateSet
+        from mphlang.runtime.stateselect import realise
     except ImportError:  # a standalone copy written by `mph compile`
-        from mphlang_runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern
+        from mphlang_runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern, StateSet
+        from mphlang_runtime.stateselect import realise
     meta = METADATA
     n = len(meta["names"])
 
     def pattern(rc, rows):
         return SparsityPattern(np.array(rc[0], dtype=np.int64), np.array(rc[1], dtype=np.int64), (rows, n))
+
+    state_sets = [StateSet(np.array(s["pairs"], dtype=np.int64).reshape(-1, 2),
+                           tuple(np.array(rows, dtype=np.int64) for rows in s["levels"]),
+                           np.array(s["candidates"], dtype=np.int64), np.array(s["below"], dtype=np.int64),
+                           np.array(s["rank"], dtype=np.int64), np.array(s["dummies"], dtype=np.int64))
+                  for s in meta["state_sets"]]
 
     fixed = np.zeros(n, dtype=bool)
     fixed[meta["fixed"]] = True
@@ -606,7 +425,7 @@ def make_system(source=""):
     n_init = 0 if init_residual is None else len(init_residual(
         0.0, np.zeros(n), np.zeros(n), p, np.array(meta["input_defaults"], dtype=float)))
     system = DAESystem(
-        consistent_linear=JACOBIAN_CONSTANT_IN_SOLVED,
+        consistent_linear=bool(meta["consistent_linear"]),
         names=list(meta["names"]), differential=np.array(meta["differential"], dtype=bool),
         residual=residual, jacobian=jacobian,
         jac_y_pattern=pattern(JACOBIAN_Y_PATTERN, n), jac_yp_pattern=pattern(JACOBIAN_YP_PATTERN, n),
@@ -619,7 +438,7 @@ def make_system(source=""):
         init_y_pattern=None if init_residual is None else pattern(INIT_JACOBIAN_Y_PATTERN, n_init),
         init_yp_pattern=None if init_residual is None else pattern(INIT_JACOBIAN_YP_PATTERN, n_init),
         param_update=param_update, start_values=start_values, refine_start=refine_start, source=source,
-        experiment=dict(meta["experiment"]), state_groups=list(meta["state_groups"]),
+        experiment=dict(meta["experiment"]), state_sets=state_sets,
         event_indicators=[EventIndicator(d, loc) for d, loc in INDICATOR_INFO],
         indicators=indicators if INDICATOR_INFO else None,
         asserts=[AssertInfo(m, loc) for m, loc in ASSERT_INFO],
@@ -628,14 +447,17 @@ def make_system(source=""):
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),
         relations=tuple(meta["relations"]), relation_values=relation_values,
     )
+    simplified = None
     if simplified_residual is not None:  # the model has homotopy(): its simplified system, same layout
-        system.simplified = replace(
+        simplified = realise(replace(
             system, residual=simplified_residual, jacobian=simplified_jacobian,
             jac_y_pattern=pattern(SIMPLIFIED_JACOBIAN_Y_PATTERN, n),
             jac_yp_pattern=pattern(SIMPLIFIED_JACOBIAN_YP_PATTERN, n),
             init_residual=simplified_init_residual, init_jacobian=simplified_init_jacobian,
             init_y_pattern=None if init_residual is None else pattern(SIMPLIFIED_INIT_JACOBIAN_Y_PATTERN, n_init),
-            init_yp_pattern=None if init_residual is None else pattern(SIMPLIFIED_INIT_JACOBIAN_YP_PATTERN, n_init))
+            init_yp_pattern=None if init_residual is None else pattern(SIMPLIFIED_INIT_JACOBIAN_YP_PATTERN, n_init)))
+    system = realise(system)  # with state sets: the rows of the start choice appended to F
+    system.simplified = simplified
     return system
 '''
 """Appended to every generated module: builds the DAESystem from the functions above."""

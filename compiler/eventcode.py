@@ -16,13 +16,9 @@ from __future__ import annotations
 
 import symengine as se
 
-from ..lang.diagnostics import error
 from . import symbolic
-from .events import alias_mapping
-from .flat import Variability
-from .pycode import Printer
-from .structure.alias import substitute
 from . import symengine_api as api
+from .pycode import Printer
 
 _UNPACK = "    y = y.tolist(); yp = yp.tolist(); p = p.tolist(); u = u.tolist(); pp = pp.tolist()"
 
@@ -64,31 +60,34 @@ def _pre_of(expr):
     return expr.xreplace({s: symbolic.pre(s) for s in expr.free_symbols if not symbolic.is_pre(s)})
 
 
-def event_source(structured, plan, function_source, events) -> str:
-    """The event part of the generated module (see module docstring); `events` from `plan_events`."""
-    discrete = {v.name: k for k, v in enumerate(plan.params) if v.variability == Variability.DISCRETE}
+def event_source(ir, names, function_source) -> str:
+    """The event part of the generated module for a `solveir.SolveIR` (see module docstring)."""
+    first = len(ir.parameters)
+    discrete = {d.name: first + k for k, d in enumerate(ir.discrete)}
 
-    def names(name: str) -> str:
+    def event_names(name: str) -> str:
         if name.startswith("pre(") and name[4:-1] in discrete:
             return f"pp[{discrete[name[4:-1]]}]"
-        return plan.code(name)
+        return names(name)
 
     def left_names(name: str) -> str:
-        code = names(name)
+        code = event_names(name)
         if name.startswith("pre(") and code.startswith(("y[", "yp[")):
             return "p" + code  # y[i] -> py[i], yp[i] -> pyp[i]
         return code
 
-    printer = EventPrinter(names)
-    conditions_printer = EventPrinter(names, left=EventPrinter(left_names, initial="initial"), initial="initial")
-    actions_printer = EventPrinter(names, initial="initial")
+    printer = EventPrinter(event_names)
+    conditions_printer = EventPrinter(event_names, left=EventPrinter(left_names, initial="initial"), initial="initial")
+    actions_printer = EventPrinter(event_names, initial="initial")
+    asserts = [se.Piecewise((1.0, a.condition), (-1.0, True)) for a in ir.asserts]
     parts = [
-        function_source("indicators", [i.expression for i in events.indicators], printer),
-        "INDICATOR_INFO = " + repr([[i.description, i.location] for i in events.indicators]),
-        _time_event_function(events.time_events, printer),
-        _conditions_function(events.branches, conditions_printer),
-        _actions(events.branches, plan, actions_printer, structured),
-        _asserts(structured, printer, function_source),
+        function_source("indicators", [i.expression for i in ir.indicators], printer),
+        "INDICATOR_INFO = " + repr([[i.description, i.location] for i in ir.indicators]),
+        _time_event_function(ir.time_events, printer),
+        _conditions_function(ir.whens, conditions_printer),
+        _actions(ir.whens, names, actions_printer),
+        function_source("assert_values", asserts, printer),
+        f"ASSERT_INFO = {[[a.message, a.location] for a in ir.asserts]!r}",
     ]
     return "\n\n\n".join(parts)
 
@@ -120,10 +119,10 @@ def _conditions_function(branches, printer) -> str:
                       "", f"WHEN_INFO = {info!r}"])
 
 
-def _actions(branches, plan, printer, structured) -> str:
-    blocks, names = [], []
-    y_index = {s.name: i for i, s in enumerate(plan.y)}
-    states = {s.name for s, d in zip(plan.y, structured.layout.differential) if d}
+def _actions(branches, names, printer) -> str:
+    """`_when_k(t, y, yp, p, u, pp, initial)` per branch: its assignments in dependency order, then its
+    reinits (all computed from the state before any of them), then its terminate() message."""
+    blocks, functions = [], []
     for k, branch in enumerate(branches):
         lines = [f"def _when_{k}(t, y, yp, p, u, pp, initial=False):", _UNPACK]
         reinits, message = [], None
@@ -131,16 +130,16 @@ def _actions(branches, plan, printer, structured) -> str:
             if action.kind == "terminate":
                 message = action.message
                 continue
-            target = _target(action, plan, y_index, states, structured)
+            target = names(action.target)
             if action.kind == "reinit":  # all reinits see the states before any of them
-                lines.append(f"    _v{j} = {printer.print(se.sympify(action.value))}")
+                lines.append(f"    _v{j} = {printer.print(action.value)}")
                 reinits.append(f"    {target} = _v{j}")
             else:  # a discrete assignment is seen by the equations of the branch after it
-                lines.append(f"    {target} = {printer.print(se.sympify(action.value))}")
+                lines.append(f"    {target} = {printer.print(action.value)}")
         lines += reinits + [f"    return np.array(y, dtype=float), np.array(p, dtype=float), {message!r}"]
         blocks.append("\n".join(lines))
-        names.append(f"_when_{k}")
-    blocks.append(f"WHEN_ACTIONS = [{', '.join(names)}]")
+        functions.append(f"_when_{k}")
+    blocks.append(f"WHEN_ACTIONS = [{', '.join(functions)}]")
     return "\n\n\n".join(blocks)
 
 
@@ -154,7 +153,7 @@ def _ordered(actions) -> list:
     """
     assigns = [(j, a) for j, a in enumerate(actions) if a.kind == "assign"]
     targets = {a.target: j for j, a in assigns}
-    needs = {j: {targets[s.name] for s in se.sympify(a.value).free_symbols if s.name in targets} - {j}
+    needs = {j: {targets[s.name] for s in a.value.free_symbols if s.name in targets} - {j}
              for j, a in assigns}
     order, placed = [], set()
     while len(order) < len(assigns):
@@ -164,29 +163,3 @@ def _ordered(actions) -> list:
         order.append(ready[0])
         placed.add(ready[0][0])
     return order + [(j, a) for j, a in enumerate(actions) if a.kind != "assign"]
-
-
-def _target(action, plan, y_index, states, structured) -> str:
-    """The code of what an action writes: a state for reinit, a discrete variable for assignment."""
-    name = action.target
-    alias = structured.aliases.get(name)
-    if alias is not None and alias.target is not None and alias.sign == 1:
-        name = alias.target
-    if action.kind == "reinit":
-        if name not in states:
-            raise error("EC010", f"`reinit({action.target}, ...)` needs `{action.target}` to be a state, "
-                                 "but index reduction made it algebraic", action.span)
-        return f"y[{y_index[name]}]"
-    code = plan.code(name)
-    if not code.startswith("p["):
-        raise error("EC011", f"`{action.target}` is assigned in a `when` clause but is not a discrete "
-                             "variable", action.span)
-    return code
-
-
-def _asserts(structured, printer, function_source) -> str:
-    asserts = structured.flat.asserts
-    mapping = alias_mapping(structured) if asserts else {}
-    values = [se.Piecewise((1.0, substitute(a.condition, mapping)), (-1.0, True)) for a in asserts]
-    info = [[a.message, str(a.span) if a.span else ""] for a in asserts]
-    return function_source("assert_values", values, printer) + f"\n\n\nASSERT_INFO = {info!r}"

@@ -10,7 +10,7 @@ from .compiler.symbolic import to_modelica
 
 def check_report(flat, structured) -> dict:
     """The facts `mph check --format json` prints (schema in the README)."""
-    from .compiler.codegen import solver_system
+    from .compiler.structure.explicit import solver_system
 
     layout = structured.layout
     closed_form = [s.symbol.name for s in solver_system(structured).explicit]
@@ -34,6 +34,9 @@ def check_report(flat, structured) -> dict:
             for d in structured.differentiated
         ],
         "dummy_derivatives": [s.name for s in layout.dummy_derivatives],
+        "state_sets": [{"candidates": [w.name for w, _ in spec.pairs],
+                        "start_states": [w.name for q, (w, _) in enumerate(spec.pairs) if q not in spec.dummies]}
+                       for spec in layout.state_sets],
         "blt": {
             "blocks": len(blocks),
             "largest": max((len(b.eqs) for b in blocks), default=0),
@@ -85,6 +88,9 @@ def format_report(report: dict) -> str:
             lines.append(f"  {d['times']}x  {d['equation']}   [{d['origin']}]{where}")
     if report["dummy_derivatives"]:
         lines.append(f"dummy derivatives: {_names(report['dummy_derivatives'])}")
+    for number, state_set in enumerate(report["state_sets"]):
+        lines.append(f"state set {number + 1}: {len(state_set['start_states'])} states chosen at run time among "
+                     f"{_names(state_set['candidates'])} (at the start: {_names(state_set['start_states'])})")
     blt = report["blt"]
     lines.append(f"BLT: {blt['blocks']} blocks, largest {blt['largest']}, {len(blt['torn'])} torn")
     for torn in blt["torn"]:

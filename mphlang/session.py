@@ -16,7 +16,7 @@ from functools import cached_property
 from pathlib import Path
 
 from . import cache
-from .compiler.codegen import CompiledModel, generate, load_source, reselector
+from .compiler.codegen import CompiledModel, generate, load_source
 from .compiler.flatten import flatten
 from .compiler.structure.analyze import analyze
 from .lang.parser import parse_file
@@ -81,9 +81,7 @@ class Model:
         if source is not None:
             namespace = self._timed("load", cache.load_namespace, key, source) or \
                 self._timed("load", load_source, source, self.model_name or self.path.stem)
-            system = namespace["make_system"](source)
-            system.reselect = reselector(lambda: self.structured)
-            return CompiledModel(source, system, None)
+            return CompiledModel(source, namespace["make_system"](source), None)
         compiled = self._timed("codegen", generate, self.structured)
         cache.store(key, compiled.source)
         return compiled
@@ -184,21 +182,21 @@ class Model:
 
 
 def _reporting(system, progress):
-    """`system` whose residual first calls `progress(t)`; systems from state reselection too."""
+    """`system` whose residual first calls `progress(t)` (with state sets: the generated residual,
+    so every choice of the runtime reports)."""
     from dataclasses import replace
 
-    residual, reselect = system.residual, system.reselect
+    from .runtime.stateselect import realise
 
-    def residual_reporting(t, y, yp, p, u):
-        progress(t)
-        return residual(t, y, yp, p, u)
+    def reporting(residual):
+        def residual_reporting(t, y, yp, p, u):
+            progress(t)
+            return residual(t, y, yp, p, u)
+        return residual_reporting
 
-    def reselect_reporting(values):
-        new = reselect(values)
-        return None if new is None else _reporting(new, progress)
-
-    return replace(system, residual=residual_reporting,
-                   reselect=None if reselect is None else reselect_reporting)
+    if system.core is not None:
+        return realise(system, system.selection, replace(system.core, residual=reporting(system.core.residual)))
+    return replace(system, residual=reporting(system.residual))
 
 
 def load(path: str | Path, model: str | None = None, libs: list[str] | None = None) -> Model:

@@ -1,9 +1,10 @@
 """`mph compile -o DIR`: the generated model as a folder that runs with numpy and scipy alone.
 
-DIR gets the generated module (`model.py`), a copy of our own runtime
-package (`mphlang_runtime/`, numpy and scipy only — the architecture test
-keeps it so) and `run.py`, which simulates with the experiment's settings
-and writes `result.csv`.
+DIR gets the generated module (`model.py`), the solve IR it was printed
+from (`model.ir.json`, for other back ends and tools), a copy of our own
+runtime package (`mphlang_runtime/`, numpy and scipy only — the
+architecture test keeps it so) and `run.py`, which simulates with the
+experiment's settings and writes `result.csv`.
 """
 
 from __future__ import annotations
@@ -35,8 +36,12 @@ def write_standalone(model, folder: Path) -> Path:
     """Write the standalone folder for `model` (a `session.Model`) and return it."""
     from . import runtime
 
+    from .compiler import solveir
+
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "model.py").write_text(model.compiled.source)
+    ir = model.compiled.ir or solveir.build(model.structured)  # a cache hit has the code only
+    (folder / "model.ir.json").write_text(ir.to_json())
     target = folder / "mphlang_runtime"
     if target.exists():
         shutil.rmtree(target)

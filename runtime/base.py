@@ -41,6 +41,8 @@ class DaeSolver:
        method reduces h; when h falls under `self.min_step()` it returns (False, message).
     7. `_reset_impl()` drops the history so that integration restarts at order 1 from the
        current (t, y, yp); `reset(t, y, yp)` (used after an event changes the state) calls it.
+       `_jacobian_stale()` drops Jacobians and factorizations but keeps the history:
+       `change_system(system)` (a state set's new choice: same components, other F) calls it.
     8. Error weights are `self.scale(y) = rtol*|y| + atol*nominal`; norms are weighted RMS.
        The local error test uses `self.error_mask`: by default only the differential
        components count (their RMS), as DASSL/IDA with algebraic variables suppressed, and
@@ -81,6 +83,7 @@ class DaeSolver:
         self.nfev = self.njev = self.nlu = 0
         self.steps = self.rejected = 0
         self.last_error: str = ""
+        self.algebraic_error_test = algebraic_error_test
         self.error_mask = error_mask(system.differential, algebraic_error_test)
         self.newton = NewtonMatrix(system.jac_y_pattern, system.jac_yp_pattern, self.n,
                                    sparse_above=self.sparse_above)
@@ -167,6 +170,14 @@ class DaeSolver:
         self.status = "running" if self.t < self.t_bound else "finished"
         self._reset_impl()
 
+    def change_system(self, system: DAESystem) -> None:
+        """Go on integrating `system`, whose y has the same components as the current one's and
+        whose Jacobians have the same patterns (a state set's new choice of dummies): the history
+        stays valid, the Jacobian values and their factorizations do not."""
+        self.system = system
+        self.error_mask = error_mask(system.differential, self.algebraic_error_test)
+        self._jacobian_stale()
+
     def stats(self) -> dict[str, int]:
         """The counters as a dict."""
         return {"nfev": self.nfev, "njev": self.njev, "nlu": self.nlu, "steps": self.steps,
@@ -190,6 +201,9 @@ class DaeSolver:
         raise NotImplementedError
 
     def _reset_impl(self) -> None:
+        raise NotImplementedError
+
+    def _jacobian_stale(self) -> None:
         raise NotImplementedError
 
 

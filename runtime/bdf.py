@@ -64,6 +64,11 @@ class BDF(DaeSolver):
         self.inv_scale = 1.0 / self.scale(self.y)
         self.error_weights = self.inv_scale * self.error_mask
 
+    def _jacobian_stale(self) -> None:
+        self.LU = None
+        self.refresh_jac, self.jac_current = True, False
+        self.error_weights = self.inv_scale * self.error_mask
+
     # ---- 1. coefficients ---------------------------------------------------------------------
     def _set_coefficients(self) -> None:
         """psi, alpha, beta, sigma, gamma, cj and the error constant ck; phi -> phi* (IDA SetCoeffs)."""

@@ -9,8 +9,9 @@ One `Run` drives a solver from t0 to t1. After every accepted step it
 3. at an event, lets `events.EventHandler` apply the `when` semantics and
    restarts the solver from the consistent point after it;
 4. checks the asserts (a violation stops the run with its message);
-5. checks the dummy-derivative selection (`stateselect`) and switches to
-   the system with a better choice when it degrades.
+5. checks the choice of each state set (`stateselect`) and, when it
+   degrades, switches to the system with a better one; the solver goes on
+   with its history.
 
 Failures end the run with status 'failed' and a message; what was recorded
 before stays.
@@ -26,12 +27,10 @@ from .base import EVENT_TOL, locate_events
 from .events import EventError, EventHandler
 from .initialization import InitializationError
 from .projection import AlgebraicProjection
-from .stateselect import SWITCH_RATIO, LayoutMap, selection_quality, switch_system
+from .stateselect import SelectionMonitor
 from .system import DAESystem
 
 PAST_ZERO = 1e-9  # an event is handled where its indicator is past zero by this fraction of its bracket value
-FUTILE_FACTOR = 0.5  # after a reselection that kept the choice, retry below this times its quality
-FUTILE_STEPS = 10  # ... or after this many steps
 EVENT_CONVERGED = 1e-9  # Newton steps, in error weights, at which an event point is consistent
 SUBSTEPS = 4  # parts of a step at whose ends the indicators are checked for sign changes
 
@@ -45,12 +44,7 @@ class Run:
         self.system = system
         self.t1, self.p, self.u = t1, np.array(p, float), u
         self.recorder = recorder
-        self.to_original: LayoutMap | None = None
-        self.futile_quality = 0.0
-        """Selection quality at the last reselection that kept the choice: asking again is only
-        worth it once the quality has fallen well below it (`FUTILE_FACTOR`) or after
-        `FUTILE_STEPS` steps (each reselection redoes the dummy-derivative choice)."""
-        self.steps_since_futile = 0
+        self.selection = SelectionMonitor()
         self.events: list[tuple[float, str]] = []
         self.totals: dict[str, int] = {}
         self.time_event: tuple[float, str] | None = None
@@ -58,7 +52,6 @@ class Run:
         self.solver = make_solver(system, t0, y0, yp0, self._bound(t0), self.p)
         self.handler = EventHandler(system, t0, t1, y0, yp0, self.p, u)
         self.g_old = self._indicators(t0, y0, yp0)
-        self.switches = 0
         self.time_events = 0
         self.t_stopped: float | None = None
         self.switched: tuple[int, float] | None = None  # (indicator, its new sign) of the last crossing
@@ -119,7 +112,7 @@ class Run:
         stats["events"] = len(self.events)
         stats["time_events"] = self.time_events
         stats["state_events"] = len(self.events) - self.time_events
-        stats["state_switches"] = self.switches
+        stats["state_switches"] = self.selection.switches
         return stats
 
     @property
@@ -290,22 +283,20 @@ class Run:
     def _record(self, dense, t_end: float) -> None:
         """Record the output times up to t_end, each made consistent (`projection`)."""
         projection = self._projection()
-        convert, p = self.to_original, self.p
 
         def consistent(ts):
             y, yp = dense(ts)
             if projection.needed:
                 y, yp = projection.points(ts, y, yp)
-            return (y, yp) if convert is None else convert.apply(y, yp, ts, p, self.u)
-        self.recorder.record_step(consistent, t_end, p)
+            return y, yp
+        self.recorder.record_step(consistent, t_end, self.p)
 
     def _event(self, t, y, yp, cause: str):
         start = time.perf_counter()
         self.events.append((float(t), cause))
         y, yp, p, message = self.handler.handle(t, y, yp, self.p, cause)
         self.p = p
-        if self.to_original is None:
-            self.recorder.overwrite_last(t, y, yp, p)
+        self.recorder.overwrite_last(t, y, yp, p)
         if message is not None:
             self.t_stopped = float(t)
             return "terminated", f"terminate at t={t:.10g}: {message}"
@@ -372,25 +363,14 @@ class Run:
         return hi, f"error[ER003]: assertion failed at t={hi:.10g}: {text}{where}"
 
     def _check_selection(self) -> None:
-        system, solver = self.system, self.solver
-        if not system.state_groups or system.reselect is None:
-            return
+        """Switch to a better choice of the state sets' dummies; the solver keeps its history."""
+        solver = self.solver
         t = solver.t
-        quality = selection_quality(system, t, solver.y, solver.yp, self.p, self.u(t))
-        self.steps_since_futile += 1
-        if quality >= SWITCH_RATIO or (quality >= FUTILE_FACTOR * self.futile_quality
-                                       and self.steps_since_futile < FUTILE_STEPS):
+        switched = self.selection.check(self.system, t, solver.y, solver.yp, self.p, self.u(t))
+        if switched is None:
             return
-        switched = switch_system(system, t, solver.y, solver.yp, self.p, self.u(t))
-        if switched is None:  # the structure stage keeps its choice here (stateSelect priorities)
-            self.futile_quality, self.steps_since_futile = quality, 0
-            return
-        self.futile_quality = 0.0
-        new, y, yp = switched
-        self.switches += 1
-        same = list(new.names) == list(self.original.names)
-        self.to_original = None if same else LayoutMap.between(new, self.original)
-        self._restart(new, t, y, yp)
+        self.system = self.handler.system = switched
+        solver.change_system(switched)
 
 
 def _non_strict(description: str) -> bool:

@@ -108,6 +108,10 @@ class Radau(DaeSolver):
         self.faccon = 1.0
         self.dense = None
 
+    def _jacobian_stale(self) -> None:
+        self.lu_real = self.lu_complex = None
+        self.jac_current = self.have_jac = False
+
     def _factorize(self, h: float) -> bool:
         self.lu_real = self.factor(GAMMA / h)
         self.lu_complex = self.factor(MU_COMPLEX / h) if self.lu_real is not None else None

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 
 ResidualFn = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -51,6 +52,74 @@ class EventIndicator:
     """The relation as written, e.g. `h < 0`."""
     location: str = ""
     """`file:line:col` of the relation in the model source."""
+
+
+RANK_RTOL = 1e-9
+"""A pivot below RANK_RTOL * max(1, |H|) counts as zero in `choose_dummies`."""
+
+
+def choose_dummies(H: np.ndarray, classes: list[list[int]], m: int) -> list[int]:
+    """Columns of H (m x n) to make dummy derivatives: the rule of a state set's choice.
+
+    Mattsson & Soederlind (1993), sec. 3, step 2: choose m columns of H = dG/dz
+    that form a nonsingular submatrix. Columns come in `classes` (stateSelect
+    tiers, derivative order, priority: the earlier class is made dummy first);
+    within a class, QR with column pivoting on the part of H not yet spanned
+    picks the best conditioned columns (Golub & Van Loan, 5.4.1). The compiler
+    makes the initial choice with it and the runtime switches with it, so both
+    agree. Fewer than m columns are returned when H is numerically rank deficient.
+    """
+    tol = RANK_RTOL * max(1.0, float(np.abs(H).max(initial=0.0)))
+    chosen: list[int] = []
+    basis = np.zeros((H.shape[0], 0))
+    for cls in classes:
+        if len(chosen) == m:
+            break
+        residual = H[:, cls] - basis @ (basis.T @ H[:, cls])
+        _, r, piv = scipy.linalg.qr(residual, pivoting=True, mode="economic")
+        diag = np.abs(np.diag(r)) if r.size else np.zeros(0)
+        take = int(np.count_nonzero(diag > tol))
+        chosen += [cls[p] for p in piv[:min(take, m - len(chosen))]]
+        basis = scipy.linalg.orth(H[:, chosen], rcond=RANK_RTOL)
+    return chosen
+
+
+@dataclass(frozen=True)
+class StateSet:
+    """Candidate states among which the runtime chooses (dynamic dummy derivatives).
+
+    Mattsson & Soederlind (1993), sec. 5, as OpenModelica's state sets: every
+    candidate w and its derivative der(w) are components of y, and F reads
+    der(w) from y. For the current choice, each pair (w, der(w)) whose
+    derivative is not a dummy adds the row  y[der(w)] - y'[w] = 0  to F (w is
+    then a state); dummy pairs add nothing (w is algebraic). The number of
+    such rows is the same for every choice, so switching changes values of F
+    and of its Jacobian, never its size or pattern, and the integrator goes
+    on with its history: every y component stays the same physical quantity.
+
+    The choice is made level by level (the levels of the selection algorithm):
+    level 1 chooses `len(levels[0])` dummies among `candidates` by
+    `choose_dummies` on dF[levels[0]]/dy[der-columns]; the candidates of the
+    next level are the pairs `below` the chosen ones, and so on.
+    """
+
+    pairs: np.ndarray
+    """(P, 2) ints: y index of w and y index of der(w), per pair."""
+    levels: tuple
+    """Per level: the residual rows G_k (ints) whose Jacobian decides; len(rows) dummies are chosen."""
+    candidates: np.ndarray
+    """Pair indices of the level-1 candidates."""
+    below: np.ndarray
+    """Per pair (w, der(w)): the index of the pair (v, w) with der(v) = w, or -1."""
+    rank: np.ndarray
+    """Per pair: its class (stateSelect tier, derivative order, priority); lower classes become dummies first."""
+    dummies: np.ndarray
+    """Pair indices chosen as dummies at the start (the compiler's choice at the start values)."""
+
+    @property
+    def n_links(self) -> int:
+        """Rows this set adds to F: pairs that are not dummies."""
+        return len(self.pairs) - sum(len(rows) for rows in self.levels)
 
 
 @dataclass(frozen=True)
@@ -128,12 +197,13 @@ class DAESystem:
     """p -> y0: start values recomputed for other parameter values (or None: use y0)."""
     refine_start: Callable | None = None
     """(t, y, yp, p, u) -> (y, yp) with guesses improved by explicit solves (or None)."""
-    state_groups: list = field(default_factory=list)
-    """Dynamic state selection: each group {"rows": residual rows, "columns": [["y"|"yp", index]...],
-    "chosen": positions of the columns that are dummy derivatives now}. The chosen columns of
-    dF[rows]/d(columns) must stay well conditioned; when they are not, call `reselect`."""
-    reselect: Callable | None = None
-    """{name: value} -> DAESystem with dummies chosen at that point, or None if the choice stands."""
+    state_sets: list[StateSet] = field(default_factory=list)
+    """Dynamic state selection (`StateSet`): `residual` and `jacobian` include the rows of the
+    choice in `selection`; `runtime.stateselect` switches it by pivoting."""
+    selection: tuple = ()
+    """Per state set: bool array, True for the pairs that are dummies now."""
+    core: object = field(default=None, repr=False, compare=False)
+    """With state sets: the generated functions before the rows of a choice (`stateselect.Core`)."""
     source: str = ""
     """The generated Python source of this system."""
     experiment: dict[str, float] = field(default_factory=dict)

@@ -267,18 +267,31 @@ def _substitute(eq: FlatEquation, mapping) -> FlatEquation:
     return eq if residual is eq.residual else FlatEquation(residual, eq.origin, eq.span, eq.text)
 
 
+_SELECT_ORDER = ("never", "avoid", "default", "prefer", "always")
+"""stateSelect from weakest to strongest wish to be a state."""
+
+
 def _move_attributes(variables: dict[str, FlatVariable], aliases: dict[str, Alias]) -> dict[str, FlatVariable]:
-    """Give a representative the start/fixed of an eliminated member it lacks (sign-adjusted)."""
+    """Give a representative the start/fixed of an eliminated member it lacks (sign-adjusted), and
+    the strongest stateSelect of its alias set: the members are one quantity, and a joint angle
+    declared `prefer` must not lose to the `avoid` of the body angle it equals."""
     result = dict(variables)
     for alias in aliases.values():
         if alias.target is None:
             continue
         source, target = variables[alias.name], result[alias.target]
+        strongest = max(target.state_select, source.state_select, key=_select_rank)
+        if strongest != target.state_select:
+            result[alias.target] = target = _replace(target, state_select=strongest)
         if source.start is None or (target.start is not None and not (source.fixed and not target.fixed)):
             continue
         result[alias.target] = _replace(target, start=alias.sign * source.start,
                                         fixed=source.fixed if source.fixed is not None else target.fixed)
     return result
+
+
+def _select_rank(state_select) -> int:
+    return _SELECT_ORDER.index(state_select) if state_select in _SELECT_ORDER else _SELECT_ORDER.index("default")
 
 
 def _replace(variable: FlatVariable, **changes) -> FlatVariable:

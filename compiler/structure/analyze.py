@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 
 from ...lang.diagnostics import Note, error
 from ..flat import FlatModel
-from . import blt, diagnose, dm, dummy, graph, init, pantelides, reassemble, tearing
+from . import blt, diagnose, dm, dummy, graph, init, pantelides, reassemble, statesets, tearing
 from .alias import eliminate_aliases
 from .discrete import eliminate_discrete_definitions
 from .reassemble import partial_derivative
@@ -74,7 +74,9 @@ def _with_selection(context: SelectionContext, values: dict, unless: tuple | Non
                                                   context.reduction, list(context.equations))
     selection = dummy.select_dummy_derivatives(
         reduction, jacobian=reassemble.numeric_jacobian(equations, space, values), priority=context.priority)
-    layout = reassemble.layout(space, reduction, selection)
+    sets = statesets.state_sets(equations, selection.groups, space, dummy._Orders(reduction, context.priority),
+                                _parameters(flat))
+    layout = reassemble.layout(space, reduction, selection, sets)
     if layout.dummy_derivatives == unless:
         return None
     blocks, torn = _sort_and_tear(equations, layout, space)
@@ -88,19 +90,11 @@ def _with_selection(context: SelectionContext, values: dict, unless: tuple | Non
     )
 
 
-def reselect(structured: StructuredDAE, values: dict[str, float]) -> StructuredDAE | None:
-    """Dynamic state selection: the dummies chosen again at another point, or None if unchanged.
+def _parameters(flat: FlatModel) -> frozenset:
+    """Symbols of the parameters and constants (no time derivative, not even at events)."""
+    from .. import symbolic
 
-    `values` maps names (variables, `der(x)` symbols, parameters) to numbers;
-    missing ones count as 0. Mattsson & Soederlind's choice is valid only
-    while the chosen block is nonsingular; choosing again where it is best
-    conditioned lets, e.g., a pendulum pass the point where its horizontal
-    coordinate stops determining the vertical one.
-    """
-    context = structured.selection_context
-    point = {symbol: values.get(symbol.name, 0.0) for symbol in context.space.symbols}
-    point.update({symbol: values.get(symbol.name, 0.0) for symbol in context.space.known})
-    return _with_selection(context, point, unless=structured.layout.dummy_derivatives)
+    return frozenset(symbolic.var(v.name) for v in flat.parameters())
 
 
 def _index(reduction, aliases) -> int:

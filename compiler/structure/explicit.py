@@ -67,7 +67,7 @@ def eliminate_explicit(structured: StructuredDAE, keep_equations=(), keep_symbol
     kept_rows = [e for e in range(len(structured.equations)) if e not in eliminated_rows]
     new_row = {e: k for k, e in enumerate(kept_rows)}
     equations = tuple(_substituted(structured.equations[e], mapping) for e in kept_rows)
-    layout = _reduced_layout(structured.layout, mapping)
+    layout = _reduced_layout(structured.layout, mapping, new_row)
     return replace(
         structured,
         aliases=_extended_aliases(structured, mapping),
@@ -123,12 +123,15 @@ def _substituted(eq: FlatEquation, mapping: dict) -> FlatEquation:
     return eq if residual is eq.residual else FlatEquation(residual, eq.origin, eq.span, eq.text)
 
 
-def _reduced_layout(layout: Layout, mapping: dict) -> Layout:
-    """y without the eliminated algebraics; states keep their indices (they come first)."""
+def _reduced_layout(layout: Layout, mapping: dict, new_row: dict) -> Layout:
+    """y without the eliminated algebraics; states and state-set members keep their indices (they
+    come first); the state sets' rows renumbered (they are never eliminated)."""
     keep = [k for k, symbol in enumerate(layout.y) if symbol not in mapping]
+    sets = tuple(replace(spec, levels=tuple(tuple(new_row[e] for e in level) for level in spec.levels))
+                 for spec in layout.state_sets)
     return Layout(tuple(layout.y[k] for k in keep), tuple(layout.differential[k] for k in keep),
                   dict(layout.derivative_index),
-                  tuple(s for s in layout.dummy_derivatives if s not in mapping))
+                  tuple(s for s in layout.dummy_derivatives if s not in mapping), sets)
 
 
 def _remapped_blocks(structured: StructuredDAE, mapping: dict, new_row: dict, layout: Layout):
@@ -158,3 +161,22 @@ def _extended_aliases(structured: StructuredDAE, mapping: dict) -> dict:
 
 def _substituted_init(init: InitProblem, mapping: dict) -> InitProblem:
     return replace(init, equations=tuple(_substituted(eq, mapping) for eq in init.equations))
+
+
+def solver_system(structured: StructuredDAE, explicit: bool = True) -> StructuredDAE:
+    """The system the code computes: `structured` without its closed-form algebraics
+    (`eliminate_explicit`, skipped without `explicit`), the rows and members of its state sets kept
+    as they are.
+
+    Nothing in those rows is substituted, so the run-time test of a choice (the conditioning
+    of d rows / d candidates) reads the same matrix the structure stage chose from; with
+    closed-form values substituted it would judge other, total derivatives.
+    """
+    if not explicit:
+        return structured
+    sets = structured.layout.state_sets
+    rows = {row for spec in sets for level in spec.levels for row in level}
+    symbols = structured.layout.set_members()
+    unknown = set(structured.layout.y) | set(structured.layout.derivative_index)
+    symbols.update(s for row in rows for s in structured.equations[row].residual.free_symbols & unknown)
+    return eliminate_explicit(structured, rows, symbols)

@@ -162,25 +162,36 @@ def numeric_jacobian(equations, space: VariableSpace, values):
     return jacobian
 
 
-def layout(space: VariableSpace, reduction, selection) -> Layout:
-    """y = states then algebraics; a non-dummy derivative of a variable is that variable's y'.
+def layout(space: VariableSpace, reduction, selection, state_sets=()) -> Layout:
+    """y = states, then the symbols of the state sets, then algebraics; a non-dummy derivative of
+    a variable outside the state sets is that variable's y'.
 
     Math (Mattsson & Soederlind 1993, sec. 3): after dummy derivatives are
     made algebraic, variable v is a state exactly when der(v) is in the
     system and is not a dummy; der(v) is then no unknown of its own but y'_v.
+    In a state set (`statesets.py`) every w and der(w) is a component of y
+    whatever the choice: w is a state (differential) when der(w) is not a
+    dummy of the start choice, and the runtime ties y'_w to y[der(w)].
     """
     dummies = {space.symbols[v] for v in selection.dummies}
+    in_sets = [symbol for spec in state_sets for pair in spec.pairs for symbol in pair]
+    tower = set(in_sets)
     is_state = [False] * len(space.symbols)
     is_derivative = [False] * len(space.symbols)
     for v, d in enumerate(space.var_to_diff):
-        if d >= 0 and space.symbols[d] not in dummies:
+        if d >= 0 and space.symbols[d] not in dummies and space.symbols[d] not in tower:
             is_state[v], is_derivative[d] = True, True
     states = [v for v in range(len(space.symbols)) if is_state[v]]
-    algebraics = [v for v in range(len(space.symbols)) if not is_state[v] and not is_derivative[v]]
-    y = [space.symbols[v] for v in states + algebraics]
+    set_members = sorted({space.index[symbol] for symbol in in_sets})
+    algebraics = [v for v in range(len(space.symbols))
+                  if not is_state[v] and not is_derivative[v] and space.symbols[v] not in tower]
+    set_states = {w for spec in state_sets for q, (w, _) in enumerate(spec.pairs) if q not in spec.dummies}
+    y = [space.symbols[v] for v in states + set_members + algebraics]
+    differential = [True] * len(states) + [space.symbols[v] in set_states for v in set_members] + \
+        [False] * len(algebraics)
     derivative_index = {space.symbols[space.var_to_diff[v]]: i for i, v in enumerate(states)}
-    return Layout(tuple(y), tuple([True] * len(states) + [False] * len(algebraics)),
-                  derivative_index, tuple(sorted(dummies, key=lambda s: space.index[s])))
+    return Layout(tuple(y), tuple(differential), derivative_index,
+                  tuple(sorted(dummies, key=lambda s: space.index[s])), tuple(state_sets))
 
 
 def is_solvable(residual, symbol, index) -> bool:

@@ -18,7 +18,10 @@ class Layout:
     derivative_index: dict[object, int]
     """Derivative symbol of a state -> index of that state in y (its value is y'[i])."""
     dummy_derivatives: tuple[object, ...]
-    """Derivative symbols made algebraic by the dummy-derivative method."""
+    """Derivative symbols made algebraic by the dummy-derivative method (at the start, for state sets)."""
+    state_sets: tuple = ()
+    """`statesets.StateSetSpec` of the groups whose choice the runtime makes: every symbol of their
+    pairs is in y (a state when its pair is not a dummy), none of them is in `derivative_index`."""
 
     @property
     def states(self) -> list[object]:
@@ -28,8 +31,19 @@ class Layout:
     def algebraics(self) -> list[object]:
         return [s for s, d in zip(self.y, self.differential) if not d]
 
+    @property
+    def n_set_rows(self) -> int:
+        """Rows the runtime appends to F for the state sets (y has this many more components than
+        the system has equations)."""
+        return sum(spec.n_links for spec in self.state_sets)
+
+    def set_members(self) -> set:
+        """Every symbol of the state sets' pairs."""
+        return {symbol for spec in self.state_sets for pair in spec.pairs for symbol in pair}
+
     def solved_symbols(self) -> list[object]:
-        """Unknowns when states are known: algebraics, then state derivatives."""
+        """Unknowns when states are known: algebraics, then state derivatives (for a state set's
+        states, der(w) is a component of y, and the set's rows give y'_w from it)."""
         by_state = sorted(self.derivative_index.items(), key=lambda item: item[1])
         return self.algebraics + [symbol for symbol, _ in by_state]
 

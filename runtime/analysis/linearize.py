@@ -20,8 +20,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..stateselect import named_values
 from ..system import DAESystem
+
+
+def named_values(system: DAESystem, y, yp, p, t: float = 0.0, u=None) -> dict[str, float]:
+    """Every quantity of the point by name: parameters, outputs (aliases and closed-form
+    algebraics), y, and `der(x)` of states from y'."""
+    values = dict(zip(system.param_names, map(float, p)))
+    if system.outputs is not None and system.output_names and u is not None:
+        values.update(zip(system.output_names, map(float, system.outputs(t, y, yp, p, u))))
+    values.update(zip(system.names, map(float, y)))
+    for i in np.flatnonzero(system.differential):
+        values[f"der({system.names[i]})"] = float(yp[i])
+    return values
 
 
 @dataclass(frozen=True)

@@ -114,6 +114,10 @@ def test_compile_writes_a_standalone_folder_that_runs(mph, tmp_path):
     assert run.returncode == 0, run.stderr
     columns = _csv(tmp_path / "build" / "result.csv")
     assert abs(columns["c.v"][-1] - 1.0) < 1e-2
+    import json
+
+    ir = json.loads((tmp_path / "build" / "model.ir.json").read_text())
+    assert ir["type"] == "SolveIR" and ir["model"] == "RLC" and [u["name"] for u in ir["unknowns"]] == ["l.i", "c.v"]
 
 
 def test_syntax_error_exits_1_with_a_located_message_and_no_traceback(mph):

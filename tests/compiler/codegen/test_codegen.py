@@ -34,13 +34,21 @@ def _point_values(structured, system, y, yp, p) -> dict:
     return values
 
 
+def _set_rows(system, y, yp) -> list[float]:
+    """The rows of the state sets' current choice: y[der(w)] - y'[w] for each pair not a dummy."""
+    rows = []
+    for state_set, dummies in zip(system.state_sets, system.selection):
+        rows += [y[d] - yp[w] for (w, d), dummy in zip(state_set.pairs, dummies) if not dummy]
+    return rows
+
+
 def test_residual_equals_direct_evaluation_of_the_equations(compiled):
     structured, system = compiled.generated, compiled.system
     rng = np.random.default_rng(1)
     for _ in range(5):
         y, yp, p, u = _random_point(system, rng)
         values = _point_values(structured, system, y, yp, p)
-        direct = [evaluate(eq.residual, values) for eq in structured.equations]
+        direct = [evaluate(eq.residual, values) for eq in structured.equations] + _set_rows(system, y, yp)
         np.testing.assert_allclose(system.residual(0.0, y, yp, p, u), direct, rtol=1e-12, atol=1e-12)
 
 
@@ -49,7 +57,10 @@ def test_closed_form_algebraics_satisfy_the_full_system(compiled):
     of the structure stage's system either vanishes (it defined one of them) or equals a residual
     of the generated system, in order."""
     full, reduced, system = compiled.structured, compiled.generated, compiled.system
-    assert len(full.equations) - len(reduced.equations) == len(reduced.explicit) > 0
+    assert len(full.equations) - len(reduced.equations) == len(reduced.explicit)
+    # the RLC circuit's branch currents and voltages are closed-form; the pendulum's unknowns are
+    # all in its state set or its rows, which stay as they are
+    assert (len(reduced.explicit) > 0) == (full.flat.name != "Pendulum")
     rng = np.random.default_rng(3)
     y, yp, p, u = _random_point(system, rng)
     values = _point_values(reduced, system, y, yp, p)
@@ -58,7 +69,8 @@ def test_closed_form_algebraics_satisfy_the_full_system(compiled):
     direct = np.array([evaluate(eq.residual, values) for eq in full.equations])
     vanishing = np.abs(direct) < 1e-12
     assert vanishing.sum() == len(reduced.explicit)
-    np.testing.assert_allclose(direct[~vanishing], system.residual(0.0, y, yp, p, u), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.concatenate([direct[~vanishing], _set_rows(system, y, yp)]),
+                               system.residual(0.0, y, yp, p, u), rtol=1e-12, atol=1e-12)
     outputs = dict(zip(system.output_names, system.outputs(0.0, y, yp, p, u)))
     for solved in reduced.explicit:
         if solved.symbol.name in outputs:

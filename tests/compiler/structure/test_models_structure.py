@@ -80,7 +80,7 @@ def test_planar_mechanisms_with_one_degree_of_freedom_have_two_states(model):
     assert max(times.values()) == 2
     assert all(times[t] == 2 for t in times if ".r0[" in t and "= " in t and "der(" not in t)
     assert all(times[t] == 1 for t in times if "der(" in t)
-    assert len(result.layout.y) == len(result.equations)
+    assert len(result.layout.y) == len(result.equations) + result.layout.n_set_rows
 
 
 def test_four_bar_differentiates_every_bar_of_the_loop():
@@ -97,7 +97,8 @@ def test_check_report_has_the_keys_of_the_issue_and_consistent_values():
             "dummy_derivatives", "blt", "init"} <= set(report)
     assert (report["equations"], report["unknowns"], report["index"]) == (5, 5, 3)
     assert len(report["states"]) == 2
-    assert len(report["states"]) + len(report["algebraics"]) == len(model.structured.equations)
+    assert len(report["states"]) + len(report["algebraics"]) == \
+        len(model.structured.equations) + model.structured.layout.n_set_rows
     assert {(d["equation"], d["times"]) for d in report["differentiated"]} == {
         ("x**2 + y**2 = L**2", 2), ("der(x) = vx", 1), ("der(y) = vy", 1)}
     assert len(report["dummy_derivatives"]) == 4

@@ -1,0 +1,59 @@
+"""A model written by `mph compile` switches its state set with numpy and scipy alone.
+
+The Cartesian pendulum's state set must change its choice of states as the mass swings (x stops
+determining y where the rod is horizontal-going-vertical, and the other way round). The
+standalone folder is run in a subprocess in which `mphlang`, symengine and lark cannot be
+imported, so nothing of the compiler can take part; the rod constraint x^2 + y^2 = L^2 and the
+energy 1/2 m v^2 + m g y must hold along the whole run.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import mphlang
+from mphlang.standalone import write_standalone
+
+MODEL = Path(__file__).resolve().parents[2] / "models" / "mechanical" / "CartesianPendulum.mph"
+
+DRIVER = '''\
+import json, sys
+for blocked in ("mphlang", "symengine", "sympy", "lark"):
+    sys.modules[blocked] = None  # any import of them raises ImportError
+sys.path.insert(0, sys.argv[1])
+import model
+from mphlang_runtime.simulate import simulate
+system = model.make_system()
+result = simulate(system, 0.0, float(sys.argv[2]), rtol=1e-6, atol=1e-8, points=201)
+names = ("x", "y", "vx", "vy")
+print(json.dumps({"status": result.status, "message": result.message, "stats": result.stats,
+                  "values": {n: list(map(float, result[n])) for n in names if n in result.names},
+                  "names": list(result.names)}))
+'''
+
+
+def test_standalone_pendulum_switches_states_without_the_compiler(tmp_path):
+    folder = write_standalone(mphlang.load(MODEL), tmp_path / "build")
+    (tmp_path / "driver.py").write_text(DRIVER)
+    done = subprocess.run([sys.executable, str(tmp_path / "driver.py"), str(folder), "3.0"],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["status"] == "success", report["message"]
+    assert report["stats"]["state_switches"] >= 1
+    values = {name: np.array(v) for name, v in report["values"].items()}
+    assert len(values) == 4, report["names"][:40]
+    x, y, vx, vy = (values[n] for n in ("x", "y", "vx", "vy"))
+    assert np.max(np.abs(np.hypot(x, y) - 1.0)) < 1e-6  # L = 1
+    energy = 0.5 * (vx**2 + vy**2) + 9.81 * y  # per unit mass, m = 1
+    assert np.max(np.abs(energy - energy[0])) < 1e-3 * 9.81
+    assert np.ptp(x) > 1.6  # swung from +60 deg to -60 deg: x from +0.87 to -0.87
+    reference = mphlang.load(MODEL).simulate(stop=3.0, rtol=1e-6, atol=1e-8, points=201)
+    for name, trajectory in values.items():
+        # the same generated code and runtime in this process: the same trajectory
+        np.testing.assert_allclose(trajectory, reference[name], atol=1e-9)
