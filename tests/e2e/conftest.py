@@ -1,4 +1,7 @@
-"""Helpers for running the installed `mph` command in a subprocess."""
+"""The installed `mph` console script in a subprocess, for one smoke test per command.
+
+Everything else runs the command in-process through the `mph` fixture of tests/conftest.py.
+"""
 
 from __future__ import annotations
 
@@ -26,10 +29,11 @@ def mph_command() -> list[str]:
 
 
 @pytest.fixture
-def mph(tmp_path):
-    """Run `mph ARGS...` in `tmp_path`; returns the CompletedProcess."""
+def mph_subprocess(tmp_path):
+    """Run the console script `mph ARGS...` in `tmp_path` with a fresh cache; the CompletedProcess."""
     env = dict(os.environ, MPH_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg")
     env.pop("DISPLAY", None)
+    env.pop("WAYLAND_DISPLAY", None)
 
     def run(*args, stdin: str | None = None, timeout: float = 300):
         return subprocess.run(mph_command() + [str(a) for a in args], cwd=tmp_path, env=env,

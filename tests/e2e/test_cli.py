@@ -1,4 +1,9 @@
-"""Every `mph` command through the installed console script, including the error exits."""
+"""Every `mph` command, including the error exits.
+
+One test per command runs the installed console script in a subprocess (`mph_subprocess`,
+with a fresh generated-code cache); the others call the same entry point in-process (`mph`,
+tests/conftest.py), sharing the session's cache.
+"""
 
 from __future__ import annotations
 
@@ -23,8 +28,8 @@ def _csv(path):
     return {name: data[:, i] for i, name in enumerate(header)}
 
 
-def test_check_reports_counts_index_and_states(mph):
-    done = mph("check", RLC)
+def test_check_reports_counts_index_and_states(mph_subprocess):
+    done = mph_subprocess("check", RLC)
     assert done.returncode == 0, done.stderr
     assert "DAE index before reduction: 1" in done.stdout
     assert "states (2): l.i, c.v" in done.stdout
@@ -39,15 +44,15 @@ def test_check_json_has_the_documented_keys(mph):
     assert report["index"] == 1 and report["equations"] == report["unknowns"]
 
 
-def test_flatten_tags_equations_with_their_origin(mph):
-    done = mph("flatten", RLC)
+def test_flatten_tags_equations_with_their_origin(mph_subprocess):
+    done = mph_subprocess("flatten", RLC)
     assert done.returncode == 0, done.stderr
     assert "connect(" in done.stdout or "connection" in done.stdout
     assert "Electrical.mph" in done.stdout
 
 
-def test_simulate_writes_csv_matching_the_analytic_first_order_response(mph, tmp_path):
-    done = mph("simulate", IO, "--input", "u=1", "-o", "out.csv")
+def test_simulate_writes_csv_matching_the_analytic_first_order_response(mph_subprocess, tmp_path):
+    done = mph_subprocess("simulate", IO, "--input", "u=1", "-o", "out.csv")
     assert done.returncode == 0, done.stderr
     assert "success" in done.stdout and "steps" in done.stdout
     columns = _csv(tmp_path / "out.csv")
@@ -74,8 +79,8 @@ def test_simulate_input_from_csv_table(mph, tmp_path):
     np.testing.assert_allclose(x[late], 1 - np.exp(-(t[late] - 1.000001) / 0.5), atol=2e-4)
 
 
-def test_linearize_prints_matrices_and_eigenvalues(mph):
-    done = mph("linearize", IO)
+def test_linearize_prints_matrices_and_eigenvalues(mph_subprocess):
+    done = mph_subprocess("linearize", IO)
     assert done.returncode == 0, done.stderr
     assert "x (states):  x" in done.stdout and "u (inputs):  u" in done.stdout
     assert "y (outputs): y" in done.stdout
@@ -96,18 +101,18 @@ def test_linearize_gives_natural_frequency_and_damping_of_the_oscillator(mph):
                      ["-1", "+", "9.94987j", "10", "0.1", "1.59155"]]
 
 
-def test_plot_file_from_result(mph, tmp_path):
+def test_plot_file_from_result(mph, mph_subprocess, tmp_path):
     assert mph("simulate", RLC, "-o", "rlc.csv").returncode == 0
-    done = mph("plot", "rlc.csv", "c.v", "l.i", "--plot-file", "rlc.png")
+    done = mph_subprocess("plot", "rlc.csv", "c.v", "l.i", "--plot-file", "rlc.png")
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "rlc.png").stat().st_size > 1000
 
 
-def test_compile_writes_a_standalone_folder_that_runs(mph, tmp_path):
+def test_compile_writes_a_standalone_folder_that_runs(mph_subprocess, tmp_path):
     import subprocess
     import sys
 
-    done = mph("compile", RLC, "-o", "build")
+    done = mph_subprocess("compile", RLC, "-o", "build")
     assert done.returncode == 0, done.stderr
     run = subprocess.run([sys.executable, "-I", str(tmp_path / "build" / "run.py")], capture_output=True,
                          text=True, timeout=120, cwd=tmp_path)
@@ -136,10 +141,12 @@ def test_unknown_parameter_suggests_the_closest_name(mph):
     assert "did you mean `r.R`" in done.stderr
 
 
-def test_second_run_uses_the_cache(mph):
+def test_second_run_uses_the_cache(mph, tmp_path, monkeypatch):
+    monkeypatch.setenv("MPH_CACHE_DIR", str(tmp_path / "fresh-cache"))  # the first run must compile
     first = mph("simulate", RLC, "-o", "a.csv")
     second = mph("simulate", RLC, "-o", "b.csv")
     assert first.returncode == second.returncode == 0
+    assert list((tmp_path / "fresh-cache").glob("*.py")), "the first run wrote no generated code"
     compile_seconds = float(second.stdout.split("compile ")[1].split(" s")[0])
     assert compile_seconds < 0.5
 
@@ -315,8 +322,8 @@ def test_compile_errors_are_located(mph):
     assert done.returncode == 1 and "missing_semicolon.mph:2:" in done.stderr
 
 
-def test_repl_command_runs_a_piped_session(mph):
-    done = mph("repl", IO, stdin="set T 0.25\nsimulate\nvalue x 0.5\n")
+def test_repl_command_runs_a_piped_session(mph_subprocess):
+    done = mph_subprocess("repl", IO, stdin="set T 0.25\nsimulate\nvalue x 0.5\n")
     assert done.returncode == 0, done.stdout + done.stderr
     value = float(done.stdout.split("x(0.5) = ")[1].split()[0])
     assert abs(value - (1 - np.exp(-0.5 / 0.25))) < 1e-5 or abs(value) < 1e-9  # u defaults to 0

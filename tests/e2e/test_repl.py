@@ -97,8 +97,8 @@ pexpect = pytest.importorskip("pexpect")
 
 
 @pytest.fixture
-def terminal(tmp_path):
-    env = dict(os.environ, MPH_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg",
+def terminal(tmp_path, mph_cache_dir):
+    env = dict(os.environ, MPH_CACHE_DIR=str(mph_cache_dir), MPLBACKEND="Agg",
                MPH_HISTORY=str(tmp_path / "history"), TERM="dumb", INPUTRC="/dev/null")
     env.pop("DISPLAY", None)
     command = mph_command()

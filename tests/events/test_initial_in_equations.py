@@ -6,10 +6,6 @@ with `if initial()` show the value it had during the initialization.
 """
 
 import csv
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,12 +40,9 @@ def test_initial_in_state_and_implicit_equations(solver):
     np.testing.assert_array_equal(result["r"], expected_r)
 
 
-def test_initial_in_equations_through_the_cli(tmp_path):
-    mph = Path(sys.executable).with_name("mph")
+def test_initial_in_equations_through_the_cli(mph, tmp_path):
     out = tmp_path / "out.csv"
-    env = dict(os.environ, MPH_CACHE_DIR=str(tmp_path / "cache"))
-    run = subprocess.run([str(mph), "simulate", str(FIXTURES / "InitialInEquations.mph"), "--stop", "1",
-                          "-o", str(out)], capture_output=True, text=True, env=env, timeout=300)
+    run = mph("simulate", FIXTURES / "InitialInEquations.mph", "--stop", "1", "-o", out)
     assert run.returncode == 0, run.stderr
     with out.open() as handle:
         rows = list(csv.DictReader(handle))

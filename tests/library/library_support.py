@@ -69,6 +69,22 @@ def simulate_example(relative_path: str, stop: float | None = None, params: dict
     return compiled.simulate(**kwargs)
 
 
+def example_result(relative_path: str, stop: float | None = None, params: dict | None = None,
+                   rtol: float | None = None):
+    """The `SimulationResult` of models/`relative_path`, simulated once per test session.
+
+    With no arguments it is the run `mph simulate FILE` makes (the experiment annotation's
+    stop time, tolerance and output interval), so the example-model checks of
+    tests/e2e/test_models.py and the library tests share it. Callers must not modify it.
+    """
+    return _example_result(relative_path, stop, tuple(sorted((params or {}).items())), rtol)
+
+
+@functools.lru_cache(maxsize=None)
+def _example_result(relative_path: str, stop: float | None, params: tuple, rtol: float | None):
+    return load(str(MODELS / relative_path)).simulate(stop=stop, params=dict(params), rtol=rtol)
+
+
 def times(result) -> np.ndarray:
     """The result's time points as a float array."""
     return np.asarray(result.t, dtype=float)

@@ -9,8 +9,6 @@ lands) checks that `mph flatten` shows the description strings and units.
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -186,12 +184,9 @@ def test_example_models_have_experiment_and_comment():
     ("Planar.Body", ("Mass of the body", "kg")),
     ("Electromechanical.EMF", ("Transformation coefficient", "N.m/A")),
 ])
-def test_flatten_shows_descriptions_and_units(component, texts):
+def test_flatten_shows_descriptions_and_units(mph, component, texts):
     package = component.split(".")[0]
-    script = Path(sys.executable).with_name("mph")
-    command = [str(script)] if script.is_file() else [sys.executable, "-m", "mphlang.cli"]
-    completed = subprocess.run([*command, "flatten", str(LIBRARY / f"{package}.mph"), "-m", component],
-                               capture_output=True, text=True, timeout=300)
+    completed = mph("flatten", LIBRARY / f"{package}.mph", "-m", component)
     assert completed.returncode == 0, completed.stderr
     for text in texts:
         assert text in completed.stdout
