@@ -1,17 +1,21 @@
-"""Every example model in models/ runs through `mph simulate FILE -o out.csv` with a physical check.
+"""Every example model in models/ runs as `mph simulate FILE` runs it, with a physical check.
 
-CHECKS maps each model file (relative to models/) to a function of its CSV result; the
+CHECKS maps each model file (relative to models/) to a function of its result; the
 registry test fails when a model has no check (or a check has no model). The expected
 values are closed forms, conserved quantities or an independent scipy computation, each
 with its tolerance stated; the models' own comments say what they show.
+
+The runs go through the Python API in this process, once per session (`example_result`
+of tests/conftest.py, shared with the library tests), with the settings of the model's
+experiment annotation, which are those of `mph simulate FILE`: the last test checks that
+the command writes exactly that result. HORIZONS shortens a few runs, each saying why the
+check keeps its strength.
 """
 
 from __future__ import annotations
 
 import csv
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +23,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.special import ellipk
 
-from library_support import circle_intersection
+from library_support import circle_intersection, example_result
 
 ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
@@ -41,6 +45,18 @@ needs_pipeline = pytest.mark.skipif(not _pipeline_available(),
 PIPELINE_BUGS: dict[str, str] = {}
 """Models held back by a known pipeline bug (they run with MPH_LIBRARY_TESTS=1): the reason."""
 
+HORIZONS: dict[str, float] = {
+    # The double scroll is reached at once (the first change of scroll is at 0.3 s) and the
+    # state changes scroll every 2-5 s: from 10 to 30 s it does so about 7 times, which the
+    # check counts; the annotation's 100 s (50 000 steps) would repeat that 35 times.
+    "electrical/ChuaCircuit.mph": 30.0,
+    # One degree of freedom, no friction: the motion repeats with each crank revolution
+    # (0.87 s), so 1 s passes through every configuration of both loops; the closures are
+    # checked pointwise. Shared with tests/library/test_planar.py.
+    "mechanical/DoubleFourBar.mph": 1.0,
+}
+"""Stop times shorter than the experiment annotation's, where the check loses nothing."""
+
 
 def _model_params() -> list:
     """Every model of CHECKS, those of PIPELINE_BUGS skipped unless MPH_LIBRARY_TESTS=1."""
@@ -48,12 +64,6 @@ def _model_params() -> list:
     return [pytest.param(name, marks=pytest.mark.skipif(gated and name in PIPELINE_BUGS,
                                                         reason=PIPELINE_BUGS.get(name, "")))
             for name in sorted(CHECKS)]
-
-
-def _mph_command() -> list[str]:
-    """The `mph` console script next to this Python, else the same entry point as a module."""
-    script = Path(sys.executable).with_name("mph")
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "mphlang.cli"]
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
@@ -64,15 +74,6 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     data = {name.strip(): values[:, j] for j, name in enumerate(header)}
     data["time"] = values[:, 0]
     return data
-
-
-def _simulate(relative: str, tmp_path: Path) -> dict[str, np.ndarray]:
-    """Run `mph simulate models/<relative> -o out.csv` and read the result."""
-    out = tmp_path / "out.csv"
-    completed = subprocess.run([*_mph_command(), "simulate", str(MODELS / relative), "-o", str(out)],
-                               capture_output=True, text=True, timeout=900)
-    assert completed.returncode == 0, completed.stdout + completed.stderr
-    return _read_csv(out)
 
 
 def _crossing_times(t: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -123,9 +124,12 @@ def check_diode_rectifier(r):
 
 def check_chua(r):
     # Chaos on the double scroll: late in the run the state visits both scrolls (beyond the
-    # breakpoints +-1 V, around the equilibria +-1.5 V) and stays bounded.
-    late = r["time"] > 50
-    assert r["C1.v"][late].min() < -1.5 and r["C1.v"][late].max() > 1.5
+    # breakpoints +-1 V, around the equilibria +-1.5 V), again and again, and stays bounded.
+    late = r["time"] > 10
+    v = r["C1.v"][late]
+    assert v.min() < -1.5 and v.max() > 1.5
+    outer = np.sign(v[np.abs(v) > 1.5])
+    assert np.count_nonzero(np.diff(outer)) >= 4  # changes of scroll
     assert np.abs(r["C1.v"]).max() < 6
 
 
@@ -320,9 +324,29 @@ def test_every_model_has_a_check():
     files = {path.relative_to(MODELS).as_posix() for path in MODELS.rglob("*.mph")}
     assert not files - set(CHECKS), f"models without a check in CHECKS: {sorted(files - set(CHECKS))}"
     assert not set(CHECKS) - files, f"checks without a model: {sorted(set(CHECKS) - files)}"
+    assert set(HORIZONS) <= set(CHECKS), f"horizons without a model: {sorted(set(HORIZONS) - set(CHECKS))}"
+
+
+def _result(relative: str):
+    """The session's run of models/<relative> (HORIZONS applied); a failed run fails the test."""
+    result = example_result(relative, stop=HORIZONS.get(relative))
+    assert result.status != "failed", f"{relative}: {result.message}"
+    return result
 
 
 @needs_pipeline
 @pytest.mark.parametrize("relative", _model_params())
-def test_model_simulates_with_physics(relative, tmp_path):
-    CHECKS[relative](_simulate(relative, tmp_path))
+def test_model_simulates_with_physics(relative):
+    CHECKS[relative](_result(relative))
+
+
+@needs_pipeline
+def test_mph_simulate_writes_the_result_the_checks_read(mph, tmp_path):
+    """`mph simulate FILE -o out.csv` (the same entry point, in-process) gives the API's run, digit for digit."""
+    relative = "electrical/RLC.mph"
+    done = mph("simulate", MODELS / relative, "-o", "out.csv")
+    assert done.returncode == 0, done.stderr
+    written, result = _read_csv(tmp_path / "out.csv"), _result(relative)
+    assert set(written) == {"time", *result.trajectory_names, *result.param_names}
+    for name, column in written.items():
+        np.testing.assert_array_equal(column, result[name], err_msg=name)

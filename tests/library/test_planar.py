@@ -1,19 +1,18 @@
 """Planar multibody library against free flight, pendulum periods and closed-form loop equations.
 
 Small mechanisms are in tests/library/models/PlanarTests.mph; the four-bar, the double
-four-bar and the slider-crank are the example models of models/mechanical/.
+four-bar and the slider-crank are the example models of models/mechanical/, whose runs
+(`example_result`) are shared with tests/e2e/test_models.py.
 """
 
 from __future__ import annotations
-
-import functools
 
 import numpy as np
 import pytest
 from scipy.special import ellipk
 
-from library_support import (SKIP_REASON, assert_relation, circle_intersection, pipeline_available, series,
-                             simulate, simulate_example, times)
+from library_support import (SKIP_REASON, assert_relation, circle_intersection, example_result,
+                             pipeline_available, series, simulate, times)
 
 pytestmark = pytest.mark.skipif(not pipeline_available(), reason=SKIP_REASON)
 
@@ -85,9 +84,9 @@ def test_pendulum_period_and_energy(model, length, inertia, theta0):
     np.testing.assert_allclose(energy, energy[0], atol=1e-5 * length * G)
 
 
-@functools.lru_cache(maxsize=None)
 def _four_bar():
-    return simulate_example("mechanical/FourBar.mph", stop=3)
+    """The example's own run: 3 s at rtol 1e-8, about three crank revolutions."""
+    return example_result("mechanical/FourBar.mph")
 
 
 def test_four_bar_follows_the_loop_equations():
@@ -111,7 +110,9 @@ def test_four_bar_keeps_its_kinetic_energy():
 
 
 def test_double_four_bar_follows_both_loops():
-    r = simulate_example("mechanical/DoubleFourBar.mph", stop=3)
+    # 1 s, as tests/e2e/test_models.py: one crank revolution takes 0.87 s and the motion repeats
+    # with it (one degree of freedom, no friction), so every configuration of both loops is passed.
+    r = example_result("mechanical/DoubleFourBar.mph", stop=1.0)
     theta = series(r, "jointA.phi")
     c_x, c_y = circle_intersection((0.2 * np.cos(theta), 0.2 * np.sin(theta)), 0.5, (0.55, 0.0), 0.45)
     np.testing.assert_allclose(series(r, "rocker.frame_a.x"), c_x, atol=1e-6)
@@ -126,7 +127,7 @@ def test_double_four_bar_follows_both_loops():
 
 def test_slider_crank_position():
     a, b = 0.1, 0.3
-    r = simulate_example("mechanical/SliderCrank.mph", stop=2)
+    r = example_result("mechanical/SliderCrank.mph")  # the example's 2 s at rtol 1e-8
     theta = series(r, "crankJoint.phi")
     expected = a * np.cos(theta) + np.sqrt(b**2 - (a * np.sin(theta)) ** 2)
     # To 1e-6 m as the four-bar: the crank angle is algebraic (the states are the slider's),
