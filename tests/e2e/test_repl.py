@@ -130,6 +130,7 @@ def test_tab_completes_commands_and_variable_names(terminal):
     child.send("show l.\t\t")  # ambiguous: the second tab lists the candidates
     child.expect_exact("l.L")  # readline lists them sorted
     child.expect_exact("l.p.v")
+    child.expect_exact("mph> show l.")  # the line redrawn under the list: readline waits for keys again
     child.sendcontrol("c")  # abandons the line, not the session
     child.expect_exact("^C")
     child.expect_exact("mph> ")

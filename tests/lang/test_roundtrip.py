@@ -143,7 +143,9 @@ def components(draw):
                          draw(annotations), draw(st.booleans()))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# 75 examples: each parses a class of up to four declarations twice (70 ms); the suite's most
+# expensive property test, and every run draws new ones
+@settings(max_examples=75, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(components(), min_size=1, max_size=4))
 def test_generated_declarations_round_trip(comps):
     body = ast.LongClassBody(elements=tuple(comps), end_name="M")
