@@ -36,10 +36,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 RIG = HERE / "DamperRig.mph"
 CAR = HERE / "Car.mph"
-CURRENTS = (0.1, 0.3, 0.5, 0.7, 0.9, 1.1, 1.3, 1.5, 1.6, 1.8)
+CURRENTS = (0.1, 0.3, 0.6, 0.9, 1.2, 1.5, 1.6, 1.8)
 """Valve currents of the map rows, A: the driver's range 0.3 ... 1.6 A and a row beyond each end, so
 that the smooth map has no kink where the controller saturates the current."""
-SPEEDS = (0.025, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0, 1.3, 1.6)
+SPEEDS = (0.025, 0.05, 0.1, 0.2, 0.35, 0.6, 1.0, 1.6)
 """Peak rattle velocities of the rig strokes, m/s (the map columns are -SPEEDS, 0, SPEEDS)."""
 STROKE_FREQUENCY = 3.0
 """Rig stroke frequency, Hz (the rig's default)."""
