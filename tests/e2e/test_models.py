@@ -42,7 +42,10 @@ def _pipeline_available() -> bool:
 needs_pipeline = pytest.mark.skipif(not _pipeline_available(),
                                     reason="the compiler pipeline (mphlang.load) has not landed on this branch yet")
 
-PIPELINE_BUGS: dict[str, str] = {}
+PIPELINE_BUGS: dict[str, str] = {
+    "vehicle/HydraulicCar.mph": "the BDF Newton iteration fails at t = 0.25 s (h = 5e-10) with the hydraulic "
+                                "dampers' check valves switching (issue 16, open)",
+}
 """Models held back by a known pipeline bug (they run with MPH_LIBRARY_TESTS=1): the reason."""
 
 HORIZONS: dict[str, float] = {
@@ -54,6 +57,11 @@ HORIZONS: dict[str, float] = {
     # (0.87 s), so 1 s passes through every configuration of both loops; the closures are
     # checked pointwise. Shared with tests/library/test_planar.py.
     "mechanical/DoubleFourBar.mph": 1.0,
+    # The cars' 12 s rig runs are the study's (models/vehicle/README.md); 0.8 s see the road
+    # fade in under all four wheels and the controller at work, which is what the checks (and
+    # tests/vehicle, sharing the run) look at. (Longer runs end near the first tyre lift-off.)
+    "vehicle/SemiActiveCar.mph": 0.8,
+    "vehicle/HydraulicCar.mph": 0.8,
 }
 """Stop times shorter than the experiment annotation's, where the check loses nothing."""
 
@@ -269,6 +277,46 @@ def check_quarter_car(r):
     assert r["body.s"].max() - zb0 == pytest.approx(reference.y[2].max() - zb0, rel=1e-3)
 
 
+def _car_checks(r):
+    # At rest at the design position (static equilibrium), wheel loads >= 0 (tyres lift off,
+    # never pull), currents inside the valve driver's range.
+    for i in range(1, 5):
+        assert abs(r[f"body.a[{i}]"][0]) < 1e-6
+        assert r[f"tyre[{i}].F"].min() >= 0
+        assert np.all((r[f"damper[{i}].current"] >= 0.3 - 1e-9) & (r[f"damper[{i}].current"] <= 1.6 + 1e-9))
+    assert np.max(np.abs(r["body.a[1]"])) > 0.05, "the road excites the body"
+
+
+def check_semi_active_car(r):
+    _car_checks(r)
+
+
+def check_hydraulic_car(r):
+    _car_checks(r)
+    # The chambers stay above the gas precharge less the intake valve's cracking (no cavitation).
+    for i in range(1, 5):
+        assert r[f"damper[{i}].compressionChamber.p"].min() > 2e5
+
+
+def check_damper_rig(r):
+    # Default 1 A, 1 m/s strokes: a few kN each way, dissipative (force along the velocity).
+    last = r["time"] >= 2 / 3
+    force, velocity = r["f_damping"][last], r["v"][last]
+    assert 2e3 < force.max() < 6e3 and 1e3 < -force.min() < 5e3
+    moving = np.abs(velocity) > 0.1
+    assert np.all(np.sign(force[moving]) == np.sign(velocity[moving]))
+
+
+def check_double_wishbone(r):
+    # At rest at the design height until the bump (static load = the ride model's corner),
+    # then the wheel rides over the 3 cm bump and the body settles back.
+    before = r["time"] < 0.5
+    np.testing.assert_allclose(r["rideHeight"][before], 0, atol=1e-7)
+    np.testing.assert_allclose(r["tyre.tyre.F"][before], (426.5 + 50) * G, rtol=1e-6)
+    assert 0.01 < r["wheelTravel"].max() < 0.06
+    assert abs(r["rideHeight"][-1]) < 2e-3
+
+
 def check_bouncing_ball(r):
     # Apex after bounce k: e^(2k)*h0; the ball never sinks below the floor.
     t, h = r["time"], r["h"]
@@ -315,13 +363,21 @@ CHECKS = {
     "control/PILoop.mph": check_pi_loop,
     "control/TransferFunctionStateSpace.mph": check_tf_ss,
     "vehicle/QuarterCar.mph": check_quarter_car,
+    "vehicle/SemiActiveCar.mph": check_semi_active_car,
+    "vehicle/HydraulicCar.mph": check_hydraulic_car,
+    "vehicle/DamperRig.mph": check_damper_rig,
+    "vehicle/DoubleWishbone.mph": check_double_wishbone,
     "events/BouncingBall.mph": check_bouncing_ball,
 }
 """Model file (relative to models/) -> physical check of its `mph simulate` result."""
 
 
+LIBRARY_FILES = {"vehicle/Car.mph"}
+"""Files of models/ that hold a package used by the models beside them, not a model to simulate."""
+
+
 def test_every_model_has_a_check():
-    files = {path.relative_to(MODELS).as_posix() for path in MODELS.rglob("*.mph")}
+    files = {path.relative_to(MODELS).as_posix() for path in MODELS.rglob("*.mph")} - LIBRARY_FILES
     assert not files - set(CHECKS), f"models without a check in CHECKS: {sorted(files - set(CHECKS))}"
     assert not set(CHECKS) - files, f"checks without a model: {sorted(set(CHECKS) - files)}"
     assert set(HORIZONS) <= set(CHECKS), f"horizons without a model: {sorted(set(HORIZONS) - set(CHECKS))}"
