@@ -23,39 +23,21 @@ subexpressions, reading only the elements it uses.
 from __future__ import annotations
 
 import gc
-import hashlib
 import json
-import linecache
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import symengine as se
 
 from ..lang.diagnostics import error
 from . import solveir, symbolic
 from . import symengine_api as api
+from .compiled import CompiledModel, load_source
 from .eventcode import event_source
 from .pycode import PRELUDE, Printer, UnsupportedExpression
 from .vectorize import ARRAYS_LINE, GatheredLeaves, IndexTable, group_by_shape, group_statement, needs_errstate
 from .structure.explicit import solver_system
 from .structure.structured import StructuredDAE
-
-
-@dataclass
-class CompiledModel:
-    """A generated model: its source, the DAESystem built from it, and what it came from."""
-
-    source: str
-    """The generated Python module."""
-    system: object
-    """`runtime.system.DAESystem`."""
-    structured: StructuredDAE | None = None
-    """The structure stage's system (reports, state selection)."""
-    timings: dict[str, float] = field(default_factory=dict)
-    generated: StructuredDAE | None = None
-    """The system the code computes: `structured` without its closed-form algebraics."""
-    ir: solveir.SolveIR | None = None
-    """What was printed."""
 
 
 @dataclass(frozen=True)
@@ -160,16 +142,6 @@ def _relation_values_function(ir: solveir.SolveIR, names: Names) -> str:
     values = [r if r in calls else se.Piecewise((1.0, r), (0.0, True)) for r in frozen]
     source = _function("relation_values", values, Printer(names, frozen=calls))
     return source.replace("def relation_values(t, y, yp, p, u):", "def relation_values(t, y, yp, p, u, initial=False):")
-
-
-def load_source(source: str, model_name: str) -> dict:
-    """Execute generated source (ours, never model text) under a linecache-registered filename."""
-    digest = hashlib.sha1(source.encode()).hexdigest()[:12]
-    filename = f"<mphlang:{model_name}:{digest}>"
-    linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
-    namespace: dict = {"__name__": f"mphlang_generated_{digest}"}
-    exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - generated from the checked AST only
-    return namespace
 
 
 def _body(exprs, printer: Printer) -> tuple[list[str], list[str]]:

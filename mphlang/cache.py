@@ -9,6 +9,7 @@ without parsing, flattening or analysing anything.
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import linecache
 import marshal
 import os
@@ -31,16 +32,18 @@ def cache_dir() -> Path:
 
 @lru_cache(maxsize=1)
 def _compiler_fingerprint() -> str:
-    """Hash of the compiler's and front end's sources (so a changed compiler misses the cache)."""
-    from .compiler import codegen
-    from .lang import parser
+    """Hash of the compiler's and front end's sources (so a changed compiler misses the cache).
 
+    The folders are found by `find_spec` without importing the packages: a cache hit must not
+    pay for loading symengine and the parser.
+    """
     digest = hashlib.sha256(__version__.encode())
     digest.update(sys.implementation.cache_tag.encode())  # cached bytecode is per Python version
-    for module in (codegen, parser):
-        folder = Path(module.__file__).resolve().parent
-        for path in sorted(folder.rglob("*.py")) + sorted(folder.rglob("*.lark")):
-            digest.update(path.read_bytes())
+    for package in ("mphlang.compiler", "mphlang.lang"):
+        for folder in importlib.util.find_spec(package).submodule_search_locations:
+            folder = Path(folder)
+            for path in sorted(folder.rglob("*.py")) + sorted(folder.rglob("*.lark")):
+                digest.update(path.read_bytes())
     return digest.hexdigest()
 
 

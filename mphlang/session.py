@@ -16,12 +16,12 @@ from functools import cached_property
 from pathlib import Path
 
 from . import cache
-from .compiler.codegen import CompiledModel, generate, load_source
-from .compiler.flatten import flatten
-from .compiler.structure.analyze import analyze
-from .lang.parser import parse_file
+from .compiler.compiled import CompiledModel, load_source
 from .library import library_roots
 from .runtime.simulate import simulate as run_simulation
+
+# The compiler's stages (parser, flatten, analyze, codegen) are imported where they are
+# first needed: a model found in the cache runs without loading symengine, sympy or lark.
 
 
 class ModelUsageError(ValueError):
@@ -58,11 +58,15 @@ class Model:
     @cached_property
     def module(self):
         """The parsed file (`lang.ast.Module`)."""
+        from .lang.parser import parse_file
+
         return self._timed("parse", parse_file, str(self.path))
 
     @cached_property
     def flat(self):
         """The flat model (`compiler.flat.FlatModel`); `print(model.flat)` shows it."""
+        from .compiler.flatten import flatten
+
         return self._timed("flatten", lambda: flatten(self.module, self.model_name, libs=self._lib_dirs()))
 
     def _lib_dirs(self) -> list[str]:
@@ -71,6 +75,8 @@ class Model:
     @cached_property
     def structured(self):
         """The index-1 system with its structural analysis (`StructuredDAE`)."""
+        from .compiler.structure.analyze import analyze
+
         return self._timed("structure", analyze, self.flat)
 
     @cached_property
@@ -82,6 +88,8 @@ class Model:
             namespace = self._timed("load", cache.load_namespace, key, source) or \
                 self._timed("load", load_source, source, self.model_name or self.path.stem)
             return CompiledModel(source, namespace["make_system"](source), None)
+        from .compiler.codegen import generate
+
         compiled = self._timed("codegen", generate, self.structured)
         cache.store(key, compiled.source)
         return compiled

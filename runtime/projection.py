@@ -51,6 +51,8 @@ class AlgebraicProjection:
         self.diff = np.flatnonzero(differential)
         self.dense = system.n <= DENSE_LIMIT
         self.lu = None  # factorization of [dF/dz, dF/dx'] at the last point it was computed
+        self.columns = _unknown_columns(system, self.algebraic, self.diff)
+        self.stale = False  # the last batch handed columns back: refactor at the next one
         self.singular = 0  # factorizations that failed (a matrix singular along the whole stretch costs once)
 
     def serves(self, system: DAESystem, p: np.ndarray) -> bool:
@@ -65,11 +67,75 @@ class AlgebraicProjection:
         return self.system.n > 0
 
     def points(self, ts, y: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The columns of (y, y') (shape (n, m), at the times ts) made consistent."""
+        """The columns of (y, y') (shape (n, m), at the times ts) made consistent.
+
+        All columns take their chord steps together (one solve with m right-hand sides per
+        iteration: a step's output points share the factorization); a column that does not
+        converge so goes on alone through `point`, which may refresh the Jacobian.
+        """
         y, yp = np.array(y, float), np.array(yp, float)
-        for j, t in enumerate(np.atleast_1d(ts)):
-            y[:, j], yp[:, j] = self.point(float(t), y[:, j], yp[:, j])
+        ts = np.atleast_1d(np.asarray(ts, float))
+        if ts.size == 0:
+            return y, yp
+        with np.errstate(all="ignore"):
+            if (self.lu is None or self.stale) and \
+                    (self.singular >= MAX_SINGULAR or not self._factor(ts[0], y[:, 0], yp[:, 0])):
+                return y, yp
+            pending = self._chord_together(ts, y, yp)
+        self.stale = bool(pending)
+        for j in pending:
+            y[:, j], yp[:, j] = self.point(float(ts[j]), y[:, j], yp[:, j])
         return y, yp
+
+    def _chord_together(self, ts: np.ndarray, y: np.ndarray, yp: np.ndarray) -> list[int]:
+        """Chord iterations on every column at once, in place; the columns left unconverged.
+
+        A linear system (`consistent_linear`) takes one exact step. Otherwise a column stops
+        when its step is below `converged` of its weights, and is handed back when its steps
+        grow or contract slowly (the tests of `_chord`)."""
+        solve = dense_solve if self.dense else sparse_solve
+        weights = np.vstack([self.scale(y.T).T[self.algebraic], self.scale(yp.T).T[self.diff]])
+        active = np.arange(ts.size)
+        start_y, start_yp = y.copy(), yp.copy()
+        last = np.full(ts.size, np.inf)
+        pending: list[int] = []
+        iterations = 1 if self.system.consistent_linear else MAX_ITERATIONS
+        for iteration in range(iterations):
+            residuals, failed = self._residuals(ts[active], y[:, active], yp[:, active])
+            dx = solve(self.lu, -residuals)
+            failed |= ~np.all(np.isfinite(dx), axis=0)
+            size = np.max(np.abs(dx) / weights[:, active], axis=0, initial=0.0)
+            grown = ~failed & (size >= last[active])
+            failed |= grown & (last[active] > CONVERGED)  # growing above the rounding floor: diverged
+            move = ~failed & ~grown
+            cols = active[move]
+            y[self.algebraic[:, None], cols] += dx[:self.algebraic.size, move]
+            yp[self.diff[:, None], cols] += dx[self.algebraic.size:, move]
+            if self.system.consistent_linear:
+                return list(active[failed])  # `point` keeps their interpolated values
+            done = grown | (move & (size <= self.converged))
+            slow = move & ~done & np.array([_too_slow(s, l, iterations - 1 - iteration, self.converged)
+                                            for s, l in zip(size, last[active])], bool)
+            y[:, active[failed]], yp[:, active[failed]] = start_y[:, active[failed]], start_yp[:, active[failed]]
+            pending += list(active[failed | slow])
+            last[active] = size
+            active = active[move & ~done & ~slow]
+            if active.size == 0:
+                break
+        return sorted(set(pending) | set(active.tolist()))
+
+    def _residuals(self, ts: np.ndarray, y: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """F at each column (n, k), and which columns failed (an exception or a non-finite F)."""
+        residuals = np.zeros((self.system.n, ts.size))
+        failed = np.zeros(ts.size, bool)
+        for j, t in enumerate(ts):
+            try:
+                residuals[:, j] = self.system.residual(float(t), y[:, j], yp[:, j], self.p, self.u(float(t)))
+            except RECOVERABLE:
+                failed[j] = True
+        failed |= ~np.all(np.isfinite(residuals), axis=0)
+        residuals[:, failed] = 0.0
+        return residuals, failed
 
     def point(self, t: float, y: np.ndarray, yp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(y, y') at t with F = 0 solved for (z, x'), or the given values if Newton fails."""
@@ -100,13 +166,24 @@ class AlgebraicProjection:
 
     def _factor(self, t: float, y: np.ndarray, yp: np.ndarray) -> bool:
         try:
-            jy, jyp = self.system.jac_matrices(t, y, yp, self.p, self.u(t))
-            matrix = sp.hstack([jy.tocsc()[:, self.algebraic], jyp.tocsc()[:, self.diff]], format="csc")
-            self.lu = dense_lu(matrix.toarray()) if self.dense else sparse_lu(matrix)
+            self.lu = self._lu(*self.system.jacobian(t, y, yp, self.p, self.u(t)))
         except (*RECOVERABLE, SingularMatrixError):
             self.lu = None
             self.singular += 1
         return self.lu is not None
+
+    def _lu(self, jy: np.ndarray, jyp: np.ndarray):
+        """The factorization of [dF/dz, dF/dx'] assembled from the Jacobian values."""
+        (rows_y, cols_y, take_y), (rows_yp, cols_yp, take_yp) = self.columns
+        rows = np.concatenate([rows_y, rows_yp])
+        cols = np.concatenate([cols_y, cols_yp])
+        values = np.concatenate([np.asarray(jy, float)[take_y], np.asarray(jyp, float)[take_yp]])
+        n = self.system.n
+        if self.dense:
+            matrix = np.zeros((n, n))
+            np.add.at(matrix, (rows, cols), values)
+            return dense_lu(matrix)
+        return sparse_lu(sp.csc_matrix((values, (rows, cols)), shape=(n, n)))
 
     def _newton(self, t: float, y: np.ndarray, yp: np.ndarray):
         """Newton from (y, y'): the solution, or None if it does not converge.
@@ -160,3 +237,16 @@ def _too_slow(size: float, last: float, remaining: int, converged: float) -> boo
         return False
     rate = size / last
     return rate > SLOW or size * rate ** remaining / (1.0 - rate) > converged
+
+
+def _unknown_columns(system: DAESystem, algebraic: np.ndarray, diff: np.ndarray):
+    """For dF/dy and dF/dy': the rows, the columns in the unknown vector (z, x') and the entry
+    indices of the pattern entries that belong to it (dF/dz and dF/dx')."""
+    def select(pattern, chosen: np.ndarray, offset: int):
+        position = np.full(pattern.shape[1], -1)
+        position[chosen] = offset + np.arange(chosen.size)
+        cols = position[np.asarray(pattern.cols, int)]
+        take = np.flatnonzero(cols >= 0)
+        return np.asarray(pattern.rows, int)[take], cols[take], take
+
+    return select(system.jac_y_pattern, algebraic, 0), select(system.jac_yp_pattern, diff, algebraic.size)
