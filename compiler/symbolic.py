@@ -131,15 +131,11 @@ def time_derivative(expr: se.Basic, constants: Iterable[se.Symbol] = ()) -> se.B
     A set or frozenset is used as it is (no copy: this runs once per equation).
     """
     fixed = constants if isinstance(constants, (set, frozenset)) else set(constants)
-    total = se.Integer(0)
-    for symbol in sorted(free_symbols(expr), key=lambda s: s.name):
-        if (symbol in fixed and symbol != TIME) or is_pre(symbol):
-            continue
-        partial = differentiate(expr, symbol)
-        if partial == 0:
-            continue
-        total += partial if symbol == TIME else partial * der(symbol)
-    return total
+    moving = [s for s in sorted(free_symbols(expr), key=lambda s: s.name)
+              if not ((s in fixed and s != TIME) or is_pre(s))]
+    terms = [partial if symbol == TIME else partial * der(symbol)
+             for symbol, partial in zip(moving, partials(expr, moving)) if partial != 0]
+    return se.Add(*terms) if terms else se.Integer(0)  # one Add: `+=` would copy the sum per term
 
 
 TRANSPARENT_FUNCTIONS = {"noEvent": 0, "smooth": 1, "homotopy": 0}
@@ -167,13 +163,33 @@ def differentiate(expr: se.Basic, symbol: se.Symbol) -> se.Basic:
 
 
 def partials(expr: se.Basic, symbols) -> list:
-    """`[differentiate(expr, s) for s in symbols]`, with the calls of `expr` inspected (and
-    rewritten) once for all symbols: that scan costs more than the derivatives themselves."""
-    if not _has_rewritable_call(expr):
-        return [collapse_piecewise(expr.diff(symbol)) for symbol in symbols]
-    rewritten, held = _differentiable_form(expr)
-    results = [rewritten.diff(symbol) for symbol in symbols]
+    """`[differentiate(expr, s) for s in symbols]` in time linear in the size of `expr`.
+
+    The calls of `expr` are inspected (and rewritten) once for all symbols: that scan costs
+    more than the derivatives themselves. A sum is differentiated term by term, each symbol
+    only in the terms that contain it: d(t_1 + ... + t_n)/ds = sum of dt_k/ds over the t_k
+    with s free. `expr.diff(s)` walks all n terms per symbol, so the gradient of a flow sum
+    over n connectors (a ground node) would cost n^2.
+    """
+    symbols = list(symbols)
+    held: dict = {}
+    if _has_rewritable_call(expr):
+        expr, held = _differentiable_form(expr)
+    results = _sparse_gradient(expr, symbols)
     return [collapse_piecewise(result.xreplace(held) if held else result) for result in results]
+
+
+def _sparse_gradient(expr: se.Basic, symbols: list) -> list:
+    """d expr / d s for each s of `symbols` (no call rewriting), sums term by term."""
+    if api.kind(expr) != api.ADD or len(symbols) < 2:
+        return [expr.diff(symbol) for symbol in symbols]
+    wanted = set(symbols)
+    containing: dict = {}
+    for term in expr.args:
+        for symbol in term.free_symbols & wanted:
+            containing.setdefault(symbol, []).append(term)
+    return [se.Add(*[term.diff(symbol) for term in containing[symbol]]) if symbol in containing
+            else se.Integer(0) for symbol in symbols]
 
 
 def collapse_piecewise(expr: se.Basic) -> se.Basic:

@@ -27,7 +27,6 @@ from ..flat import FlatModel
 from . import blt, diagnose, dm, dummy, graph, init, pantelides, reassemble, tearing
 from .alias import eliminate_aliases
 from .discrete import eliminate_discrete_definitions
-from .reassemble import partial_derivative
 from .structured import StructuredDAE
 
 STATE_PRIORITY = {"never": -2, "avoid": -1, "default": 0, "prefer": 1, "always": 2}
@@ -158,9 +157,9 @@ def system_matching(equations, layout):
     for e, eq in enumerate(equations):
         incident = sorted(index[s] for s in eq.residual.free_symbols if s in index)
         eq_vars.append(tuple(incident))
-        for v in incident:
-            if reassemble.is_solvable(eq.residual, solve_for[v], index):
-                solvable.add((e, v))
+        coefficients = reassemble.partial_derivatives(eq.residual, [solve_for[v] for v in incident])
+        solvable.update((e, v) for v, coefficient in zip(incident, coefficients)
+                        if reassemble.is_solvable_coefficient(coefficient, index))
     system_graph = graph.BipartiteGraph.from_incidence(len(solve_for), eq_vars, solvable)
     return system_graph, _matching(system_graph, equations, solve_for)
 
@@ -193,8 +192,7 @@ def _linear_block(block, equations, solve_for) -> bool:
     symbols = {solve_for[v] for v in block.vars}
     for e in block.eqs:
         residual = equations[e].residual
-        for s in residual.free_symbols & symbols:  # an absent unknown has derivative 0
-            if partial_derivative(residual, s).free_symbols & symbols:
-                return False
+        present = sorted(residual.free_symbols & symbols, key=lambda s: s.name)  # an absent unknown: 0
+        if any(d.free_symbols & symbols for d in reassemble.partial_derivatives(residual, present)):
+            return False
     return True
-

@@ -154,10 +154,14 @@ def numeric_jacobian(equations, space: VariableSpace, values):
     """A callback (eqs, vars) -> dense matrix of d residual / d symbol at `values`."""
     def jacobian(eqs, vars_) -> np.ndarray:
         matrix = np.zeros((len(eqs), len(vars_)))
+        symbols = [space.symbols[v] for v in vars_]
         for i, e in enumerate(eqs):
             residual = equations[e].residual
-            for j, v in enumerate(vars_):
-                matrix[i, j] = evaluate(partial_derivative(residual, space.symbols[v]), values, 0.0)
+            free = residual.free_symbols
+            present = [j for j, s in enumerate(symbols) if s in free]
+            partials = partial_derivatives(residual, [symbols[j] for j in present])
+            for j, partial in zip(present, partials):
+                matrix[i, j] = evaluate(partial, values, 0.0)
         return np.nan_to_num(matrix)
     return jacobian
 
@@ -183,9 +187,9 @@ def layout(space: VariableSpace, reduction, selection) -> Layout:
                   derivative_index, tuple(sorted(dummies, key=lambda s: space.index[s])))
 
 
-def is_solvable(residual, symbol, index) -> bool:
-    """The residual is linear in `symbol` with a coefficient free of unknowns and nonzero."""
-    coefficient = partial_derivative(residual, symbol)
+def is_solvable_coefficient(coefficient, index) -> bool:
+    """The residual is linear in a symbol whose coefficient (d residual / d symbol) is nonzero and
+    free of the unknowns in `index`."""
     if coefficient == 0:
         return False
     return not any(s in index for s in coefficient.free_symbols)
@@ -197,3 +201,12 @@ def partial_derivative(residual, symbol):
         return symbolic.differentiate(residual, symbol)
     except symbolic.NotDifferentiable:
         return residual
+
+
+def partial_derivatives(residual, symbols) -> list:
+    """`[partial_derivative(residual, s) for s in symbols]` in time linear in the residual's size
+    (`symbolic.partials`): a flow sum over n connectors has n unknowns."""
+    try:
+        return symbolic.partials(residual, symbols)
+    except symbolic.NotDifferentiable:
+        return [residual] * len(symbols)
