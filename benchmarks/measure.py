@@ -54,7 +54,7 @@ def structure_steps(flat, aliases, clock: StageClock):
     solve_for = layout.solved_symbols()
     torn = clock.run("tearing", lambda: [tearing.tear(system_graph, b) for b in blocks if len(b.eqs) > 1
                                           and not an._linear_block(b, equations, solve_for)])
-    initial = clock.run("init_analysis", init.initial_problem, flat, aliases, layout, space)
+    initial = clock.run("init_analysis", init.initial_problem, flat, aliases, layout, space, equations)
     return StructuredDAE(
         flat=flat, aliases=aliases.aliases, variables=aliases.variables, equations=tuple(equations),
         layout=layout, index=an._index(reduction, aliases),

@@ -17,7 +17,8 @@ bindings, the connection equations it writes, the zero flows of its
 sub-components' unconnected connectors). The model itself has no inputs or
 flows to subtract. When the totals differ, every component whose `needed`
 differs from what it contributes is an EF010 error; the free or
-over-constrained variables are found by the structure stage.
+over-constrained variables are named in notes, from the Dulmage-Mendelsohn
+decomposition of the structure stage (`structure.diagnose.balance_notes`).
 """
 
 from __future__ import annotations
@@ -96,10 +97,12 @@ def check_balance(flat: FlatModel, tree: InstanceTree) -> None:
     if unknowns == equations:
         return
     word = "few" if equations < unknowns else "many"
+    from .structure.diagnose import balance_notes
+
     diagnostics = [Diagnostic(
         "EF009", f"the model `{flat.name}` has {equations} equations for {unknowns} unknowns "
                  f"(too {word} equations)", flat.span,
-        (Note("top-level inputs are known and do not count as unknowns"),))]
+        (*balance_notes(flat), Note("top-level inputs are known and do not count as unknowns")))]
     for local in local_balances(flat, tree):
         if local.needed == local.contributed:
             continue

@@ -123,6 +123,9 @@ def _model(args):
 
 
 def _cmd_check(args) -> int:
+    if args.format == "structure":
+        print(_model(args).structured.pretty(), end="")
+        return 0
     report = _model(args).check()
     if args.format == "json":
         import json
@@ -413,8 +416,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     check = _command(commands, "check", common)
     _add_model_args(check)
-    check.add_argument("--format", choices=["text", "json"], default="text",
-                       help="text (default) or JSON (schema in the README)")
+    check.add_argument("--format", choices=["text", "json", "structure"], default="text",
+                       help="text (default), JSON (schema in the README), or every decision of the "
+                            "structure stage (states, dummy derivatives, state-selection groups, BLT blocks)")
     check.set_defaults(run=_cmd_check)
 
     flatten = _command(commands, "flatten", common)

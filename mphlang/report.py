@@ -47,6 +47,7 @@ def check_report(flat, structured) -> dict:
             "zero_start": list(structured.init.zero_start),
             "equations": [eq.text or to_modelica(eq.residual) for eq in structured.init.equations],
             "guessed": list(structured.init.guessed),
+            "redundant": list(structured.init.redundant),
         },
     }
 
@@ -97,6 +98,8 @@ def format_report(report: dict) -> str:
         lines.append(f"  warning: no start value, starting at 0: {_names(init['zero_start'])}")
     if init["equations"]:
         lines.append(f"  initial equations: {'; '.join(init['equations'])}")
+    if init["redundant"]:
+        lines.append(f"  warning: redundant, left out (consistent with the others): {'; '.join(init['redundant'])}")
     return "\n".join(lines)
 
 

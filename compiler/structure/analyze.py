@@ -41,7 +41,7 @@ def analyze(flat: FlatModel) -> StructuredDAE:
     space = reassemble.VariableSpace.build(flat, aliases)
     equations = list(aliases.equations)
     bigraph = space.graph([eq.residual for eq in equations])
-    _check_regular(bigraph, space, continuous)
+    _check_regular(bigraph, space, continuous, aliases)
     diagnose.check_references(continuous, aliases)
     try:
         reduction = pantelides.pantelides(bigraph, list(space.var_to_diff))
@@ -76,14 +76,14 @@ def _with_selection(context: SelectionContext, values: dict, unless: tuple | Non
     layout = reassemble.layout(space, reduction, selection)
     if layout.dummy_derivatives == unless:
         return None
-    blocks, torn = _sort_and_tear(equations, layout, space)
-    initial = init.initial_problem(flat, aliases, layout, space)
+    blocks, torn, kinds = _sort_and_tear(equations, layout, space)
+    initial = init.initial_problem(flat, aliases, layout, space, equations)
     return StructuredDAE(
         flat=flat, aliases=aliases.aliases, variables=aliases.variables,
         equations=tuple(equations), layout=layout, index=_index(reduction, aliases),
         differentiated=tuple(reassemble.differentiation_report(reduction, equations, aliases)),
         blocks=tuple(blocks), torn=tuple(torn), init=initial,
-        state_groups=tuple(selection.groups), selection_context=context,
+        state_groups=tuple(selection.groups), selection_context=context, block_kinds=tuple(kinds),
     )
 
 
@@ -111,29 +111,43 @@ def _index(reduction, aliases) -> int:
 def _check_square(bigraph, space, equations) -> None:
     """The regularity check for callers without the flat model (benchmarks/measure.py): the
     Dulmage-Mendelsohn parts of the alias-reduced `equations`, named by their source lines."""
+    base = space.base_graph(bigraph)
+    if not _is_regular(base, space):
+        raise _reduced_singular_error(base, space, equations)
+
+
+def _is_regular(base, space) -> bool:
     from .matching import maximum_matching
 
-    base = space.base_graph(bigraph)
-    if base.n_eqs == space.n_base and maximum_matching(base).size == space.n_base:
-        return
+    return base.n_eqs == space.n_base and maximum_matching(base).size == space.n_base
+
+
+def _reduced_singular_error(base, space, equations):
+    """ES001 from the DM parts of the alias-reduced equations (each derivative merged into its variable)."""
     parts = dm.dulmage_mendelsohn(base)
     notes = [Note(f"over-determined: {equations[e].equation_text()} [{equations[e].origin.describe()}]",
                   equations[e].span) for e in parts.over_eqs[:12]]
     free = [space.base_name(v) for v in parts.under_vars]
     if free:
         notes.append(Note("under-determined variables (no equation decides them): " + ", ".join(free[:20])))
-    raise error("ES001", f"the model is structurally singular: {base.n_eqs} equations for {space.n_base} "
-                         "unknowns", None, *notes)
+    return error("ES001", f"the model is structurally singular: {base.n_eqs} equations for {space.n_base} "
+                          "unknowns", None, *notes)
 
 
-def _check_regular(bigraph, space, continuous) -> None:
-    """Each equation must match one unknown, each derivative chain counted once (Pryce's criterion)."""
-    from .matching import maximum_matching
+def _check_regular(bigraph, space, continuous, aliases) -> None:
+    """Each equation must match one unknown, each derivative chain counted once (Pryce's criterion).
 
+    A circuit without ground is often singular twice over: a redundant node law and floating
+    potentials; the missing reference (ES004) explains it best, so it is looked for first. When
+    the flat equations are regular but alias elimination made them singular (a loop of aliases
+    closes into `0 = 0`), the reduced equations are reported.
+    """
     base = space.base_graph(bigraph)
-    if base.n_eqs == space.n_base and maximum_matching(base).size == space.n_base:
+    if _is_regular(base, space):
         return
-    raise diagnose.singular_error(continuous)
+    diagnose.check_references(continuous, aliases)
+    found = diagnose.singular_error(continuous)
+    raise found if found.diagnostics else _reduced_singular_error(base, space, list(aliases.equations))
 
 
 def _singular_error(exc, space, equations):
@@ -165,13 +179,26 @@ def system_matching(equations, layout):
 
 
 def _sort_and_tear(equations, layout, space):
-    """BLT of the index-1 system solved for (algebraics, state derivatives); tear nonlinear loops."""
+    """BLT of the index-1 system solved for (algebraics, state derivatives); tear nonlinear loops.
+    Also each block's kind (`StructuredDAE.block_kinds`)."""
     solve_for = layout.solved_symbols()
     system_graph, matching_ = system_matching(equations, layout)
     blocks = blt.sort_blt(system_graph, matching_)
-    torn = [tearing.tear(system_graph, block) for block in blocks
-            if len(block.eqs) > 1 and not _linear_block(block, equations, solve_for)]
-    return blocks, torn
+    kinds = [block_kind(system_graph, b, equations, solve_for) for b in blocks]
+    torn = [tearing.tear(system_graph, block) for block, kind in zip(blocks, kinds) if kind == TORN]
+    return blocks, torn, kinds
+
+
+EXPLICIT, NONLINEAR, LINEAR, TORN = "explicit", "nonlinear", "linear", "torn"
+"""Block kinds: one equation linear in its unknown with a coefficient free of unknowns; one
+equation solved by iteration; a linear system of several equations; a nonlinear loop, torn."""
+
+
+def block_kind(system_graph, block, equations, solve_for) -> str:
+    """The kind of `block` (see EXPLICIT ... TORN)."""
+    if len(block.eqs) == 1:
+        return EXPLICIT if system_graph.is_solvable(block.eqs[0], block.vars[0]) else NONLINEAR
+    return LINEAR if _linear_block(block, equations, solve_for) else TORN
 
 
 def _matching(system_graph, equations, solve_for):

@@ -60,6 +60,35 @@ def singular_error(flat: FlatModel) -> CompileError:
     return CompileError(diagnostics)
 
 
+def balance_notes(flat: FlatModel) -> list[Note]:
+    """Notes for a model with more or fewer equations than unknowns (EF009), from the
+    Dulmage-Mendelsohn parts of its flat equations over all its unknowns (continuous and
+    discrete; a `when` clause counts one equation per variable its first branch assigns): the
+    variables no equation determines, and the equations in excess, each with its location."""
+    names = [v.name for v in flat.unknowns()]
+    index = {name: i for i, name in enumerate(names)}
+    rows = [tuple({index[n] for n in _base_names(eq.residual) if n in index}) for eq in flat.equations]
+    assigned = [a.target for w in flat.whens if w.branches for a in w.branches[0][1] if a.kind == "assign"]
+    rows += [(index[t],) for t in dict.fromkeys(assigned) if t in index]
+    parts = dm.dulmage_mendelsohn(graph.BipartiteGraph.from_incidence(len(names), rows))
+    under = [flat.variables[names[v]] for v in parts.under_vars]
+    over = [flat.equations[e] for e in parts.over_eqs if e < len(flat.equations)]
+    notes = []
+    if under:
+        shown = ", ".join(_variable_phrase(v) for v in under[:20])
+        counted = f" ({len(parts.under_eqs)} equations for {len(under)} variables)" if parts.under_eqs else ""
+        notes.append(Note(f"no equation determines {shown}{counted}"))
+        home = flat.span.file if flat.span else None  # the library's declarations would only repeat the names
+        notes += [Note(f"`{v.name}` is declared here", v.span) for v in under[:MAX_LISTED]
+                  if v.span is not None and v.span.file == home]
+    if over:
+        decided = ", ".join(f"`{names[v]}`" for v in parts.over_vars[:20]) or "no unknowns at all"
+        notes.append(Note(f"these {len(parts.over_eqs)} equations determine only {len(parts.over_vars)} "
+                          f"variables ({decided}): one of them is in excess"))
+        notes += [_equation_note(eq) for eq in over[:MAX_LISTED]]
+    return notes
+
+
 def _base_names(residual) -> set[str]:
     """Names of the variables in `residual`, derivatives counted as their variable."""
     found = set()
@@ -204,18 +233,26 @@ class _Groups:
 
 
 def _classify_equation(residual, symbols, groups, anchored) -> None:
-    present, derived = [], False
+    """Join the potentials of `residual` (also through their derivatives) into one group, and
+    anchor it unless the residual is invariant under p -> p + c(t) for all of them: the partial
+    derivatives by the potentials sum to zero (a constant shift) and so do those by their
+    derivative symbols (a shift that moves in time). `C*der(port.p) = port.q` anchors: the
+    pressure is a state, its level comes from the initial values (a start value, `fixed`, or an
+    initial equation), while `C*der(p.v - n.v) = i` does not."""
+    present, derivatives = [], []
     for symbol in residual.free_symbols:
         if symbol in symbols:
-            present.append(symbols[symbol])
+            present.append(symbol)
         elif symbolic.is_der(symbol) and symbolic.var(symbolic.underlying(symbol)[0]) in symbols:
-            derived = True
-    if not present:
+            derivatives.append(symbol)
+    members = [symbols[s] for s in present] + [symbols[symbolic.var(symbolic.underlying(d)[0])] for d in derivatives]
+    if not members:
         return
-    groups.union(present)
-    total = se.Add(*[symbolic.differentiate(residual, symbolic.var(n)) for n in present])
-    if derived or se.expand(total) != 0:
-        anchored.add(present[0])
+    groups.union(members)
+    partials = symbolic.partials(residual, present + derivatives)
+    level, rate = se.Add(*partials[:len(present)]), se.Add(*partials[len(present):])
+    if se.expand(level) != 0 or se.expand(rate) != 0:
+        anchored.add(members[0])
 
 
 def _floating_groups(groups, anchored) -> list[list[str]]:

@@ -74,6 +74,7 @@ def eliminate_explicit(structured: StructuredDAE, keep_equations=(), keep_symbol
         equations=equations,
         layout=layout,
         blocks=tuple(_remapped_blocks(structured, mapping, new_row, layout)),
+        block_kinds=_remapped_kinds(structured, mapping),
         torn=(),
         init=_substituted_init(structured.init, mapping),
         state_groups=tuple(replace(g, eqs=tuple(new_row[e] for e in g.eqs)) for g in structured.state_groups
@@ -140,6 +141,13 @@ def _remapped_blocks(structured: StructuredDAE, mapping: dict, new_row: dict, la
         if any(old[v] in mapping for v in block.vars):
             continue
         yield Block(tuple(new_row[e] for e in block.eqs), tuple(new_var[old[v]] for v in block.vars))
+
+
+def _remapped_kinds(structured: StructuredDAE, mapping: dict) -> tuple[str, ...]:
+    """The kinds of the blocks `_remapped_blocks` keeps."""
+    old = structured.layout.solved_symbols()
+    return tuple(kind for block, kind in zip(structured.blocks, structured.block_kinds)
+                 if not any(old[v] in mapping for v in block.vars))
 
 
 def _extended_aliases(structured: StructuredDAE, mapping: dict) -> dict:

@@ -85,3 +85,72 @@ def networkx_maximum_matching(graph: BipartiteGraph, var_mask=None) -> Matching:
         if side == "e":
             eq_to_var[eq] = var
     return Matching.from_eq_to_var(eq_to_var, graph.n_vars)
+
+
+class GreedyMatcher:
+    """A matching grown one equation at a time: `add(eq)` keeps `eq` when an augmenting path
+    (Berge 1957) reaches an unmatched variable, else leaves it out.
+
+    Trying equations in priority order gives a greedy basis of the transversal matroid: the
+    kept equations are the highest-priority set that can be matched at all (Edmonds 1971),
+    the ones left out are structurally redundant given those before them. Variables visited by
+    a failed search cannot reach a free variable until some search succeeds, so marks are
+    reset only after a success (Kuhn's algorithm with persistent marks): between two successes
+    every edge is scanned once. The search is an explicit stack.
+    """
+
+    def __init__(self, graph: BipartiteGraph, matching: Matching | None = None):
+        self.eq_vars = graph.eq_vars
+        if matching is None:
+            self.eq_to_var, self.var_to_eq = [-1] * graph.n_eqs, [-1] * graph.n_vars
+        else:
+            self.eq_to_var, self.var_to_eq = matching.eq_to_var.tolist(), matching.var_to_eq.tolist()
+        self._mark = [0] * graph.n_vars
+        self._stamp = 1
+
+    def unmatch(self, eqs) -> None:
+        """Free the equations `eqs` and their variables (to match them again in another order)."""
+        for eq in eqs:
+            var = self.eq_to_var[eq]
+            if var >= 0:
+                self.var_to_eq[var] = -1
+                self.eq_to_var[eq] = -1
+        self._stamp += 1  # a freed variable may end a path a failed search gave up on
+
+    def add(self, eq: int) -> bool:
+        """Match `eq` (unmatched so far) by an augmenting path; False when none exists."""
+        path = self._augmenting_path(eq)
+        if path is None:
+            return False
+        for e, v in path:
+            self.eq_to_var[e], self.var_to_eq[v] = v, e
+        self._stamp += 1
+        return True
+
+    def _augmenting_path(self, root: int):
+        """The (eq, var) pairs to match along an alternating path from `root` to a free variable."""
+        mark, stamp = self._mark, self._stamp
+        stack = [(root, 0)]
+        chosen: list[int] = []
+        while stack:
+            eq, pos = stack[-1]
+            vars_ = self.eq_vars[eq]
+            while pos < len(vars_) and mark[vars_[pos]] == stamp:
+                pos += 1
+            if pos == len(vars_):
+                stack.pop()
+                if chosen:
+                    chosen.pop()
+                continue
+            var = vars_[pos]
+            mark[var] = stamp
+            stack[-1] = (eq, pos + 1)
+            chosen.append(var)
+            if self.var_to_eq[var] < 0:
+                return [(e, v) for (e, _), v in zip(stack, chosen)]
+            stack.append((self.var_to_eq[var], 0))
+        return None
+
+    def matching(self) -> Matching:
+        """The current matching."""
+        return Matching.from_eq_to_var(self.eq_to_var, len(self.var_to_eq))

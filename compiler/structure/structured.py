@@ -48,6 +48,9 @@ class InitProblem:
     """States fixed at 0 for lack of a start value (warned)."""
     guessed: tuple[str, ...] = ()
     """Algebraic variables whose start value serves as the Newton guess."""
+    redundant: tuple[str, ...] = ()
+    """Initial conditions left out because the others already determine what they fix, as
+    `equation [origin]` (consistent with the others at the default parameters, warned ES021)."""
 
 
 @dataclass(frozen=True)
@@ -82,7 +85,19 @@ class StructuredDAE:
     state_groups: tuple = ()
     """Candidate groups for dynamic state selection (`dummy.Group`)."""
     selection_context: object = field(default=None, compare=False, repr=False)
+    """What `analyze.reselect` needs to choose the dummies again (`analyze.SelectionContext`)."""
     explicit: tuple = ()
     """`explicit.Solved` of each algebraic unknown solved in closed form and removed from the
     system (`explicit.eliminate_explicit`), in BLT order; its value is also in `aliases`."""
-    """What `analyze.reselect` needs to choose the dummies again (`analyze.SelectionContext`)."""
+    block_kinds: tuple[str, ...] = ()
+    """Per block of `blocks`: `explicit` (one equation, linear in its unknown with a coefficient
+    free of unknowns), `nonlinear` (one equation solved by iteration), `linear` (a linear
+    system of several equations) or `torn` (a nonlinear loop, in `torn`)."""
+
+    def pretty(self) -> str:
+        """The decisions of the structure stage as text: index, states, dummy derivatives,
+        state-selection groups, the BLT blocks and the initialization (the golden files of
+        tests/compiler/structure/goldens and `mph check --format structure`)."""
+        from .pretty import render
+
+        return render(self)

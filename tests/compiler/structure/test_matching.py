@@ -59,3 +59,34 @@ def test_masked_matching_is_maximum_as_networkx(graph, data):
     ours = maximum_matching(graph, var_mask=mask)
     assert all(mask[v] for _, v in ours.pairs())
     assert ours.size == networkx_maximum_matching(graph, var_mask=mask).size
+
+
+@settings(max_examples=200, deadline=None)
+@given(bipartite_graphs(), st.randoms(use_true_random=False))
+def test_greedy_matcher_keeps_an_equation_exactly_when_it_raises_the_maximum_matching(graph, rng):
+    """Matroid greedy: equation k is kept iff the maximum matching of rows 0..k is larger than
+    that of rows 0..k-1 (networkx as the oracle), whatever matching the search starts from."""
+    from mphlang.compiler.structure.matching import GreedyMatcher
+
+    order = list(range(graph.n_eqs))
+    rng.shuffle(order)
+    matcher = GreedyMatcher(graph)
+    kept = [eq for eq in order if matcher.add(eq)]
+    previous = 0
+    for k, eq in enumerate(order):
+        prefix = BipartiteGraph.from_incidence(graph.n_vars, [graph.eq_vars[e] for e in order[:k + 1]])
+        size = networkx_maximum_matching(prefix).size
+        assert (eq in kept) == (size > previous)
+        previous = size
+    result = matcher.matching()
+    assert result.is_valid_for(graph) and np.flatnonzero(result.eq_to_var >= 0).tolist() == sorted(kept)
+
+
+def test_greedy_matcher_rematches_after_unmatch():
+    from mphlang.compiler.structure.matching import GreedyMatcher
+
+    graph = BipartiteGraph.from_incidence(2, [(0,), (0, 1), (1,)])
+    matcher = GreedyMatcher(graph)
+    assert matcher.add(0) and matcher.add(1) and not matcher.add(2)
+    matcher.unmatch([0, 1])
+    assert matcher.add(2) and matcher.add(1) and not matcher.add(0)

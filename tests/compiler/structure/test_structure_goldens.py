@@ -1,0 +1,42 @@
+"""Golden structure of every example in models/: index, states, dummy derivatives, the
+state-selection groups with their initial choice, the BLT blocks (kind, size, unknowns,
+tearing) and the initial conditions, as `StructuredDAE.pretty()` prints them.
+
+`pytest --update-goldens` rewrites them; a change of choice (another state, another dummy
+derivative, a block split, merged or torn differently) then shows up as a reviewable diff.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from mphlang.compiler.flatten import flatten
+from mphlang.compiler.structure.analyze import analyze
+from mphlang.lang.parser import parse_file
+
+ROOT = Path(__file__).resolve().parents[3]
+MODELS = sorted((ROOT / "models").rglob("*.mph"))
+GOLDENS = Path(__file__).resolve().parent / "goldens"
+
+
+@pytest.mark.parametrize("path", MODELS, ids=[str(p.relative_to(ROOT / "models")) for p in MODELS])
+def test_model_structure_matches_golden(request, path):
+    text = analyze(flatten(parse_file(path))).pretty()
+    golden = GOLDENS / str(path.relative_to(ROOT / "models")).replace("/", "__").replace(".mph", ".txt")
+    if request.config.getoption("--update-goldens"):
+        golden.write_text(text)
+        return
+    assert golden.exists(), f"missing golden {golden}: run pytest --update-goldens"
+    assert text == golden.read_text(), f"structure differs from {golden} (pytest --update-goldens rewrites it)"
+
+
+def test_the_goldens_show_the_decisions():
+    """The cartesian pendulum's golden names its index, its two states, its dummy derivatives
+    and its state-selection groups; RLC's shows its twelve explicit blocks."""
+    pendulum = (GOLDENS / "mechanical__CartesianPendulum.txt").read_text()
+    assert "index: 3\n" in pendulum and "states (2): " in pendulum
+    assert "state selection groups (2):" in pendulum and "    dummies: der(" in pendulum
+    rlc = (GOLDENS / "electrical__RLC.txt").read_text()
+    assert "blocks (12: 12 explicit):" in rlc and "initialization: fixed l.i, c.v" in rlc
