@@ -18,48 +18,23 @@ import numpy as np
 
 from common import StageClock, best_of, peak_rss_mb, write_model_for_n
 
-STRUCTURE_STEPS = ["graph", "pantelides", "differentiate", "dummy_derivatives", "matching", "blt",
-                   "tearing", "init_analysis"]
-COMPILE_STAGES = ["grammar", "parse", "flatten", "alias", *STRUCTURE_STEPS, "codegen", "build"]
+from mphlang.compiler.structure.analyze import STEPS as STRUCTURE_STEPS
+
+COMPILE_STAGES = ["grammar", "parse", "flatten", *STRUCTURE_STEPS, "codegen", "build"]
 RUN_STAGES = ["initialization", "simulation"]
 ALL_STAGES = COMPILE_STAGES + RUN_STAGES
 
 
-def structure_steps(flat, aliases, clock: StageClock):
-    """`analyze(flat)` step by step, each step timed; returns the same StructuredDAE."""
-    from mphlang.compiler.structure import analyze as an
-    from mphlang.compiler.structure import blt, dummy, init, pantelides, reassemble, tearing
-    from mphlang.compiler.structure.structured import StructuredDAE
+def structure_steps(flat, clock: StageClock):
+    """`analyze(flat)`, each of its steps (`analyze.STEPS`) timed by `clock`: the StructuredDAE."""
+    from mphlang.compiler.structure.analyze import analyze
 
-    def build_graph():
-        space = reassemble.VariableSpace.build(flat, aliases)
-        bigraph = space.graph([eq.residual for eq in aliases.equations])
-        an._check_square(bigraph, space, list(aliases.equations))
-        return space, bigraph
+    return analyze(flat, timer=clock.run)
 
-    space, bigraph = clock.run("graph", build_graph)
-    reduction = clock.run("pantelides", pantelides.pantelides, bigraph, list(space.var_to_diff))
-    equations = clock.run("differentiate", reassemble.differentiate, list(aliases.equations), reduction, space)
 
-    def select():
-        values = reassemble.start_point(flat, aliases, space)
-        priority = [an.STATE_PRIORITY.get(space.state_select(v), 0) for v in range(len(space.symbols))]
-        selection = dummy.select_dummy_derivatives(
-            reduction, jacobian=reassemble.numeric_jacobian(equations, space, values), priority=priority)
-        return selection, reassemble.layout(space, reduction, selection)
-
-    selection, layout = clock.run("dummy_derivatives", select)
-    system_graph, matching = clock.run("matching", an.system_matching, equations, layout)
-    blocks = clock.run("blt", blt.sort_blt, system_graph, matching)
-    solve_for = layout.solved_symbols()
-    torn = clock.run("tearing", lambda: [tearing.tear(system_graph, b) for b in blocks if len(b.eqs) > 1
-                                          and not an._linear_block(b, equations, solve_for)])
-    initial = clock.run("init_analysis", init.initial_problem, flat, aliases, layout, space, equations)
-    return StructuredDAE(
-        flat=flat, aliases=aliases.aliases, variables=aliases.variables, equations=tuple(equations),
-        layout=layout, index=an._index(reduction, aliases),
-        differentiated=tuple(reassemble.differentiation_report(reduction, equations, aliases)),
-        blocks=tuple(blocks), torn=tuple(torn), init=initial, state_groups=tuple(selection.groups))
+def alias_equations(structured) -> int:
+    """Equations left after alias elimination (before index reduction added any)."""
+    return structured.selection_context.reduction.n_original_eqs
 
 
 def generate_source(structured) -> str:
@@ -80,11 +55,8 @@ def build_system(source: str, model_name: str):
 def compile_model(name: str, n: int, clock: StageClock, record: dict, workdir: Path):
     """Parse .. build for benchmarks/models/<name>.mph at size n; the DAESystem."""
     from mphlang.compiler.flatten import flatten
-    from mphlang.compiler.structure.alias import eliminate_aliases
-    from mphlang.lang.parser import parse_file
+    from mphlang.lang.parser import grammar, parse_file
     from mphlang.library import library_roots
-
-    from mphlang.lang.parser import grammar
 
     path = write_model_for_n(name, n, workdir)
     clock.run("grammar", grammar)  # once per process: every `mph` run pays it
@@ -93,9 +65,8 @@ def compile_model(name: str, n: int, clock: StageClock, record: dict, workdir: P
     flat = clock.run("flatten", flatten, module, None, libs=libs)
     record["equations_flat"] = len(flat.equations)
     record["unknowns_flat"] = len(flat.unknowns())
-    aliases = clock.run("alias", eliminate_aliases, flat)
-    record["equations_alias"] = len(aliases.equations)
-    structured = structure_steps(flat, aliases, clock)
+    structured = structure_steps(flat, clock)
+    record["equations_alias"] = alias_equations(structured)
     record["index"] = structured.index
     record["states"] = len(structured.layout.states) if hasattr(structured.layout, "states") else None
     record["blt_blocks"] = len(structured.blocks)

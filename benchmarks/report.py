@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from measure import ALL_STAGES, COMPILE_STAGES
 
-STAGE_SHORT = {"grammar": "gram", "parse": "parse", "flatten": "flat", "alias": "alias", "graph": "graph", "pantelides": "pant",
-               "differentiate": "diff", "dummy_derivatives": "dummy", "matching": "match", "blt": "blt",
-               "tearing": "tear", "init_analysis": "initA", "codegen": "cgen", "build": "build",
+STAGE_SHORT = {"grammar": "gram", "parse": "parse", "flatten": "flat", "discrete": "discr", "alias": "alias",
+               "graph": "graph", "regularity": "reg", "references": "refs", "pantelides": "pant",
+               "differentiate": "diff", "start_point": "start", "dummy_derivatives": "dummy", "matching": "match",
+               "blt": "blt", "tearing": "tear", "init_analysis": "initA", "codegen": "cgen", "build": "build",
                "initialization": "init", "simulation": "sim"}
 
 

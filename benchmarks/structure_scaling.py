@@ -8,10 +8,12 @@ first two with --max-n 100000). Seconds are CPU seconds of the worker (time.proc
 other load on the machine disturbs less than wall time (also recorded, as `wall`).
 Each N runs in a subprocess with a time limit; parse and
 flatten are timed too but are not structure steps. The steps are those of
-`compiler.structure.analyze.analyze`, run one by one (measure.structure_steps):
-alias, graph (variable space, bipartite graph, squareness check), Pantelides,
-differentiation of the equations it chose, dummy derivatives (with the numeric Jacobian),
-matching of the index-1 system, BLT, tearing, initialization analysis.
+`compiler.structure.analyze.analyze` (`analyze.STEPS`, timed through its `timer`): discrete
+definitions, alias elimination, graph (variable space and bipartite graph), regularity check,
+reference-potential check, Pantelides, differentiation of the equations it chose, start point,
+dummy derivatives (with the numeric Jacobian), matching of the index-1 system, BLT, tearing
+(and block kinds), initialization analysis; then closed-form elimination
+(`codegen.solver_system`, which code generation runs first).
 Goals: log-log slope <= 1.1 for the structure stage overall, <= 1.2 for every step.
 """
 
@@ -30,17 +32,17 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from common import StageClock, last_decade_slope, loglog_slope, subprocess_env, write_model_for_n  # noqa: E402
-from measure import STRUCTURE_STEPS, structure_steps  # noqa: E402
+from measure import STRUCTURE_STEPS, alias_equations, structure_steps  # noqa: E402
 
 MODELS = ["MassChain", "RCLadder", "PendulumChain"]
 SIZES = [10, 100, 1000, 10000, 100000]
-STEPS = ["alias", *STRUCTURE_STEPS]
+STEPS = [*STRUCTURE_STEPS, "closed_form"]
 
 
 def worker(name: str, n: int, out: str) -> None:
     """Parse, flatten and run the structure steps; write the timings after every step."""
+    from mphlang.compiler.codegen import solver_system
     from mphlang.compiler.flatten import flatten
-    from mphlang.compiler.structure.alias import eliminate_aliases
     from mphlang.lang.parser import parse_file
     from mphlang.library import library_roots
 
@@ -57,9 +59,9 @@ def worker(name: str, n: int, out: str) -> None:
         libs = [str(r) for r in library_roots([str(path.parent)])[:-1]]
         flat = clock.run("flatten", flatten, module, None, libs=libs)
     record["equations"] = len(flat.equations)
-    aliases = clock.run("alias", eliminate_aliases, flat)
-    record["equations_alias"] = len(aliases.equations)
-    structured = structure_steps(flat, aliases, clock)
+    structured = structure_steps(flat, clock)
+    record["equations_alias"] = alias_equations(structured)
+    clock.run("closed_form", solver_system, structured)
     record.update(index=structured.index, states=len(structured.layout.states), status="success",
                   structure_s=sum(clock.cpu.get(s, 0.0) for s in STEPS), structure_wall_s=clock.total(STEPS))
     flush("done")

@@ -2,6 +2,7 @@
 
 Steps, each a separate module:
 1. `alias.eliminate_aliases` removes `a = +-b` and `a = known`.
+   (`discrete` first removes discrete variables defined by an equation.)
 2. The bipartite equation-variable graph is built over the remaining
    unknowns and their derivative symbols (`graph.BipartiteGraph`); a model
    without a perfect matching once derivatives are merged into their
@@ -33,25 +34,48 @@ STATE_PRIORITY = {"never": -2, "avoid": -1, "default": 0, "prefer": 1, "always":
 """stateSelect as the integer priority the dummy-derivative selection uses."""
 
 
-def analyze(flat: FlatModel) -> StructuredDAE:
-    """Reduce `flat` to an index-1 DAE with states, dummy derivatives and BLT blocks."""
-    continuous, definitions = eliminate_discrete_definitions(flat)
-    aliases = eliminate_aliases(continuous)
+def analyze(flat: FlatModel, timer=None) -> StructuredDAE:
+    """Reduce `flat` to an index-1 DAE with states, dummy derivatives and BLT blocks.
+
+    `timer(step, fn, *args)`, when given, runs each step (`STEPS`) and returns its value
+    (benchmarks/structure_scaling.py times them so)."""
+    step = timer or _run
+    continuous, definitions = step("discrete", eliminate_discrete_definitions, flat)
+    aliases = step("alias", eliminate_aliases, continuous)
     aliases = replace(aliases, aliases={**definitions, **aliases.aliases})
-    space = reassemble.VariableSpace.build(flat, aliases)
+    space, bigraph = step("graph", _variable_graph, flat, aliases)
+    step("regularity", _check_regular, bigraph, space, continuous, aliases)
+    step("references", diagnose.check_references, continuous, aliases)
     equations = list(aliases.equations)
-    bigraph = space.graph([eq.residual for eq in equations])
-    _check_regular(bigraph, space, continuous, aliases)
-    diagnose.check_references(continuous, aliases)
-    try:
-        reduction = pantelides.pantelides(bigraph, list(space.var_to_diff))
-    except pantelides.StructurallySingularError as exc:
-        raise _singular_error(exc, space, equations) from None
-    equations = reassemble.differentiate(equations, reduction, space)
-    values = reassemble.start_point(flat, aliases, space)
+    reduction = step("pantelides", _reduce_index, bigraph, space, equations)
+    equations = step("differentiate", reassemble.differentiate, equations, reduction, space)
+    values = step("start_point", reassemble.start_point, flat, aliases, space)
     priority = [STATE_PRIORITY.get(space.state_select(v), 0) for v in range(len(space.symbols))]
     context = SelectionContext(flat, aliases, space, reduction, tuple(equations), priority)
-    return _with_selection(context, values)
+    return _with_selection(context, values, step=step)
+
+
+STEPS = ("discrete", "alias", "graph", "regularity", "references", "pantelides", "differentiate", "start_point",
+         "dummy_derivatives", "matching", "blt", "tearing", "init_analysis")
+"""The steps of `analyze`, in order, as its `timer` sees them."""
+
+
+def _run(_step: str, fn, *args):
+    return fn(*args)
+
+
+def _variable_graph(flat, aliases):
+    """The variable space of the alias-reduced unknowns and the bipartite graph of the equations."""
+    space = reassemble.VariableSpace.build(flat, aliases)
+    return space, space.graph([eq.residual for eq in aliases.equations])
+
+
+def _reduce_index(bigraph, space, equations):
+    """Pantelides' algorithm, its failure reported in terms of the equations (ES002)."""
+    try:
+        return pantelides.pantelides(bigraph, list(space.var_to_diff))
+    except pantelides.StructurallySingularError as exc:
+        raise _singular_error(exc, space, equations) from None
 
 
 @dataclass(frozen=True)
@@ -66,18 +90,17 @@ class SelectionContext:
     priority: list
 
 
-def _with_selection(context: SelectionContext, values: dict, unless: tuple | None = None) -> StructuredDAE | None:
+def _with_selection(context: SelectionContext, values: dict, unless: tuple | None = None,
+                    step=_run) -> StructuredDAE | None:
     """The index-1 system with dummies chosen by the Jacobian at `values` (symbol -> float);
     None when the dummies chosen are `unless` (the sorting and initial problem are not redone)."""
     flat, aliases, space, reduction, equations = (context.flat, context.aliases, context.space,
                                                   context.reduction, list(context.equations))
-    selection = dummy.select_dummy_derivatives(
-        reduction, jacobian=reassemble.numeric_jacobian(equations, space, values), priority=context.priority)
-    layout = reassemble.layout(space, reduction, selection)
+    selection, layout = step("dummy_derivatives", _select, context, values)
     if layout.dummy_derivatives == unless:
         return None
-    blocks, torn, kinds = _sort_and_tear(equations, layout, space)
-    initial = init.initial_problem(flat, aliases, layout, space, equations)
+    blocks, torn, kinds = _sort_and_tear(equations, layout, step)
+    initial = step("init_analysis", init.initial_problem, flat, aliases, layout, space, equations)
     return StructuredDAE(
         flat=flat, aliases=aliases.aliases, variables=aliases.variables,
         equations=tuple(equations), layout=layout, index=_index(reduction, aliases),
@@ -85,6 +108,13 @@ def _with_selection(context: SelectionContext, values: dict, unless: tuple | Non
         blocks=tuple(blocks), torn=tuple(torn), init=initial,
         state_groups=tuple(selection.groups), selection_context=context, block_kinds=tuple(kinds),
     )
+
+
+def _select(context: SelectionContext, values: dict):
+    """Dummy derivatives by the numeric Jacobian at `values`, and the y/y' layout they give."""
+    jacobian = reassemble.numeric_jacobian(list(context.equations), context.space, values)
+    selection = dummy.select_dummy_derivatives(context.reduction, jacobian=jacobian, priority=context.priority)
+    return selection, reassemble.layout(context.space, context.reduction, selection)
 
 
 def reselect(structured: StructuredDAE, values: dict[str, float]) -> StructuredDAE | None:
@@ -106,14 +136,6 @@ def _index(reduction, aliases) -> int:
     """Pantelides' index, or higher when alias elimination differentiated equations implicitly."""
     implicit = max((times for _, times in aliases.differentiated), default=0)
     return max(reduction.index, 1 + implicit) if implicit else reduction.index
-
-
-def _check_square(bigraph, space, equations) -> None:
-    """The regularity check for callers without the flat model (benchmarks/measure.py): the
-    Dulmage-Mendelsohn parts of the alias-reduced `equations`, named by their source lines."""
-    base = space.base_graph(bigraph)
-    if not _is_regular(base, space):
-        raise _reduced_singular_error(base, space, equations)
 
 
 def _is_regular(base, space) -> bool:
@@ -178,15 +200,19 @@ def system_matching(equations, layout):
     return system_graph, _matching(system_graph, equations, solve_for)
 
 
-def _sort_and_tear(equations, layout, space):
+def _sort_and_tear(equations, layout, step=_run):
     """BLT of the index-1 system solved for (algebraics, state derivatives); tear nonlinear loops.
     Also each block's kind (`StructuredDAE.block_kinds`)."""
     solve_for = layout.solved_symbols()
-    system_graph, matching_ = system_matching(equations, layout)
-    blocks = blt.sort_blt(system_graph, matching_)
+    system_graph, matching_ = step("matching", system_matching, equations, layout)
+    blocks = step("blt", blt.sort_blt, system_graph, matching_)
+    return (blocks, *step("tearing", _tear, system_graph, blocks, equations, solve_for))
+
+
+def _tear(system_graph, blocks, equations, solve_for):
+    """(the tearing of every nonlinear loop, the kind of every block)."""
     kinds = [block_kind(system_graph, b, equations, solve_for) for b in blocks]
-    torn = [tearing.tear(system_graph, block) for block, kind in zip(blocks, kinds) if kind == TORN]
-    return blocks, torn, kinds
+    return [tearing.tear(system_graph, block) for block, kind in zip(blocks, kinds) if kind == TORN], kinds
 
 
 EXPLICIT, NONLINEAR, LINEAR, TORN = "explicit", "nonlinear", "linear", "torn"

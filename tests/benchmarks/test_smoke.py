@@ -37,7 +37,8 @@ def test_every_stage_is_timed(report):
     for model in MODELS:
         record = _ours(data, model)
         assert record["status"] == "success", record.get("message")
-        for stage in ("parse", "flatten", "alias", "pantelides", "matching", "blt", "codegen", "build",
+        for stage in ("parse", "flatten", "discrete", "alias", "graph", "regularity", "references", "pantelides",
+                      "differentiate", "dummy_derivatives", "matching", "blt", "tearing", "init_analysis", "codegen", "build",
                       "initialization", "simulation"):
             assert record["stages"][stage] >= 0.0
         assert record["solver_stats"]["steps"] > 0

@@ -68,11 +68,12 @@ def test_differentiating_a_time_dependent_constraint_keeps_the_time_derivative()
     assert derivative, [str(eq.residual) for eq in structured.equations]
 
 
-def test_regularity_check_without_the_flat_model_lists_the_singular_parts():
-    """`_check_square` (used by the benchmark's step timer) on x = 1, y = 2*x, (x + y)^2 = 9 in x, y, z."""
+def test_regularity_check_of_the_reduced_equations_lists_the_singular_parts():
+    """The report on the alias-reduced equations (when the flat ones look regular) on
+    x = 1, y = 2*x, (x + y)^2 = 9 in x, y, z."""
     from mphlang.compiler.structure import reassemble
     from mphlang.compiler.structure.alias import eliminate_aliases
-    from mphlang.compiler.structure.analyze import _check_square
+    from mphlang.compiler.structure.analyze import _reduced_singular_error
 
     x, y = V("x"), V("y")
     flat = flat_model("Singular", [("x", None, None), ("y", None, None), ("z", None, None)], [],
@@ -80,7 +81,5 @@ def test_regularity_check_without_the_flat_model_lists_the_singular_parts():
     aliases = eliminate_aliases(flat)
     space = reassemble.VariableSpace.build(flat, aliases)
     bigraph = space.graph([eq.residual for eq in aliases.equations])
-    with pytest.raises(CompileError) as info:
-        _check_square(bigraph, space, list(aliases.equations))
-    text = str(info.value)
+    text = str(_reduced_singular_error(space.base_graph(bigraph), space, list(aliases.equations)))
     assert "ES001" in text and "no equation decides them): z" in text
