@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 
 from ...lang.diagnostics import Note, error
 from ..flat import FlatModel
-from . import blt, diagnose, dm, dummy, graph, init, pantelides, reassemble, tearing
+from . import blt, diagnose, dm, dummy, graph, init, pantelides, reassemble, statesets, tearing
 from .alias import eliminate_aliases
 from .discrete import eliminate_discrete_definitions
 from .structured import StructuredDAE
@@ -56,7 +56,7 @@ def analyze(flat: FlatModel, timer=None) -> StructuredDAE:
 
 
 STEPS = ("discrete", "alias", "graph", "regularity", "references", "pantelides", "differentiate", "start_point",
-         "dummy_derivatives", "matching", "blt", "tearing", "init_analysis")
+         "dummy_derivatives", "state_sets", "matching", "blt", "tearing", "init_analysis")
 """The steps of `analyze`, in order, as its `timer` sees them."""
 
 
@@ -96,7 +96,7 @@ def _with_selection(context: SelectionContext, values: dict, unless: tuple | Non
     None when the dummies chosen are `unless` (the sorting and initial problem are not redone)."""
     flat, aliases, space, reduction, equations = (context.flat, context.aliases, context.space,
                                                   context.reduction, list(context.equations))
-    selection, layout = step("dummy_derivatives", _select, context, values)
+    selection, layout = _select(context, values, step)
     if layout.dummy_derivatives == unless:
         return None
     blocks, torn, kinds = _sort_and_tear(equations, layout, step)
@@ -110,26 +110,26 @@ def _with_selection(context: SelectionContext, values: dict, unless: tuple | Non
     )
 
 
-def _select(context: SelectionContext, values: dict):
-    """Dummy derivatives by the numeric Jacobian at `values`, and the y/y' layout they give."""
+def _select(context: SelectionContext, values: dict, step=_run):
+    """Dummy derivatives by the numeric Jacobian at `values`, the state sets of the groups the
+    runtime chooses in, and the y/y' layout they give."""
+    selection = step("dummy_derivatives", _dummy_derivatives, context, values)
+    sets = step("state_sets", statesets.state_sets, list(context.equations), selection.groups, context.space,
+                dummy._Orders(context.reduction, context.priority), _parameters(context.flat))
+    return selection, reassemble.layout(context.space, context.reduction, selection, sets)
+
+
+def _dummy_derivatives(context: SelectionContext, values: dict):
+    """Mattsson-Soederlind's choice by the numeric Jacobian of the reduced equations at `values`."""
     jacobian = reassemble.numeric_jacobian(list(context.equations), context.space, values)
-    selection = dummy.select_dummy_derivatives(context.reduction, jacobian=jacobian, priority=context.priority)
-    return selection, reassemble.layout(context.space, context.reduction, selection)
+    return dummy.select_dummy_derivatives(context.reduction, jacobian=jacobian, priority=context.priority)
 
 
-def reselect(structured: StructuredDAE, values: dict[str, float]) -> StructuredDAE | None:
-    """Dynamic state selection: the dummies chosen again at another point, or None if unchanged.
+def _parameters(flat: FlatModel) -> frozenset:
+    """Symbols of the parameters and constants (no time derivative, not even at events)."""
+    from .. import symbolic
 
-    `values` maps names (variables, `der(x)` symbols, parameters) to numbers;
-    missing ones count as 0. Mattsson & Soederlind's choice is valid only
-    while the chosen block is nonsingular; choosing again where it is best
-    conditioned lets, e.g., a pendulum pass the point where its horizontal
-    coordinate stops determining the vertical one.
-    """
-    context = structured.selection_context
-    point = {symbol: values.get(symbol.name, 0.0) for symbol in context.space.symbols}
-    point.update({symbol: values.get(symbol.name, 0.0) for symbol in context.space.known})
-    return _with_selection(context, point, unless=structured.layout.dummy_derivatives)
+    return frozenset(symbolic.var(v.name) for v in flat.parameters())
 
 
 def _index(reduction, aliases) -> int:

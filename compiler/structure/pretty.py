@@ -22,13 +22,15 @@ def render(structured) -> str:
              f"dummy derivatives ({len(layout.dummy_derivatives)}): {_names(layout.dummy_derivatives)}"]
     lines += [f"differentiated: {d.times}x {d.equation.equation_text()}" for d in structured.differentiated]
     lines += _groups(structured)
+    lines += _state_sets(structured)
     lines += _blocks(structured)
+    lines += _closed_form(structured)
     lines += _initialization(structured.init, layout)
     return "\n".join(lines) + "\n"
 
 
 def _names(symbols) -> str:
-    return ", ".join(getattr(s, "name", str(s)) for s in symbols) or "none"
+    return ", ".join(_name(s) for s in symbols) or "none"
 
 
 def _groups(structured) -> list[str]:
@@ -47,6 +49,35 @@ def _groups(structured) -> list[str]:
         lines.append(f"    candidates: {_names(symbols[v] for v in group.candidates)}")
         lines.append(f"    dummies: {_names(symbols[v] for v in group.chosen)}")
     return lines
+
+
+def _state_sets(structured) -> list[str]:
+    """Each state set the runtime chooses in: its pairs (w, der(w)) with their rank (the class of
+    der(w), 0 = made a dummy first), the level-1 candidates, and the choice at the start values."""
+    sets = structured.layout.state_sets
+    lines = [f"state sets ({len(sets)}):" if sets else "state sets: none"]
+    for number, spec in enumerate(sets, 1):
+        levels = ", ".join(str(len(rows)) for rows in spec.levels)
+        lines.append(f"  set {number}: {len(spec.pairs)} pairs, dummies per level {levels}, "
+                     f"{spec.n_links} states")
+        lines.append("    pairs (rank): " + ", ".join(f"{_name(w)}/{_name(d)} ({r})"
+                                                      for (w, d), r in zip(spec.pairs, spec.rank)))
+        lines.append(f"    candidates: {_names(spec.pairs[q][1] for q in spec.candidates)}")
+        lines.append(f"    start dummies: {_names(spec.pairs[q][1] for q in spec.dummies)}")
+        lines.append(f"    start states: {_names(w for q, (w, _) in enumerate(spec.pairs) if q not in spec.dummies)}")
+    return lines
+
+
+def _closed_form(structured) -> list[str]:
+    """The algebraic unknowns the solver's system computes in closed form (`explicit.solver_system`)."""
+    from .explicit import solver_system
+
+    solved = solver_system(structured).explicit
+    return [f"closed form ({len(solved)}): {_names(s.symbol for s in solved)}"]
+
+
+def _name(symbol) -> str:
+    return getattr(symbol, "name", str(symbol))
 
 
 def _equation(structured, row: int) -> str:

@@ -1,5 +1,6 @@
 """Golden structure of every example in models/: index, states, dummy derivatives, the
-state-selection groups with their initial choice, the BLT blocks (kind, size, unknowns,
+state-selection groups with their initial choice, the state sets the runtime chooses in
+(pairs, ranks, candidates, start choice), the BLT blocks (kind, size, unknowns,
 tearing) and the initial conditions, as `StructuredDAE.pretty()` prints them.
 
 `pytest --update-goldens` rewrites them; a change of choice (another state, another dummy
@@ -33,10 +34,14 @@ def test_model_structure_matches_golden(request, path):
 
 
 def test_the_goldens_show_the_decisions():
-    """The cartesian pendulum's golden names its index, its two states, its dummy derivatives
-    and its state-selection groups; RLC's shows its twelve explicit blocks."""
+    """The cartesian pendulum's golden names its index, its two states, its dummy derivatives,
+    its state-selection groups and its one state set (x, y, vx, vy and der(x), der(y), two of
+    them states at the start); RLC's shows its twelve explicit blocks."""
     pendulum = (GOLDENS / "mechanical__CartesianPendulum.txt").read_text()
     assert "index: 3\n" in pendulum and "states (2): " in pendulum
     assert "state selection groups (2):" in pendulum and "    dummies: der(" in pendulum
+    assert "state sets (1):\n  set 1: 6 pairs, dummies per level 3, 1, 2 states\n" in pendulum
+    assert "    start states: y, vy\n" in pendulum
     rlc = (GOLDENS / "electrical__RLC.txt").read_text()
     assert "blocks (12: 12 explicit):" in rlc and "initialization: fixed l.i, c.v" in rlc
+    assert "state sets: none\n" in rlc
