@@ -1,12 +1,17 @@
-"""Singular models: each file in diagnostics/ marks its offending lines with `// expect-error ESnnn`.
+"""Structural diagnostics from the command line: each file in diagnostics/ marks its offending
+lines with `// expect-error CODE` or `// expect-warning CODE` (`// expect-no-diagnostics` for a
+model that must pass cleanly).
 
-The runner analyses the file (against the standard library) and requires the
-set of (code, line) of the errors located in that file to equal the marked
-set; further tests check that the messages name the problem in the user's terms.
+The runner runs `mph check FILE` (against the standard library) and requires the set of
+(code, line) of the errors, and of the warnings, printed for that file to equal the marked
+sets, and the exit status to say whether there was an error; further tests check that the
+messages name the problem in the user's terms.
 """
 
 from __future__ import annotations
 
+import logging
+import re
 from pathlib import Path
 
 import expect_errors
@@ -17,24 +22,30 @@ from mphlang.lang.diagnostics import CompileError
 
 HERE = Path(__file__).parent / "diagnostics"
 FILES = sorted(HERE.glob("*.mph"))
-
-
-def expected_errors(path: Path) -> set[tuple[str, int]]:
-    """(code, line) of every `// expect-error ESnnn` marker in `path`."""
-    return expect_errors.expected_errors(path, r"ES\d{3}")
+CODES = r"E[SF]\d{3}"
 
 
 def reported(path: Path) -> tuple[set[tuple[str, int]], str]:
-    """(code, line) of the errors located in `path`, and the rendered diagnostics."""
+    """(code, line) of the errors located in `path`, and the rendered diagnostics (the API)."""
     return expect_errors.located_errors(lambda p: mphlang.load(p).structured, path)
 
 
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
-def test_expected_errors_are_reported(path):
-    expected = expected_errors(path)
-    assert expected, f"{path.name} marks no expected error"
-    found, rendered = reported(path)
-    assert found == expected, rendered
+def test_mph_check_prints_the_marked_errors_and_warnings(mph, caplog, path):
+    errors = expect_errors.expected_errors(path, CODES)
+    warnings = expect_errors.expected_errors(path, CODES, kind="warning")
+    clean = re.search(r"//\s*expect-no-diagnostics", path.read_text()) is not None
+    assert errors or warnings or clean, f"{path.name} marks nothing to expect"
+    with caplog.at_level(logging.WARNING):
+        done = mph("check", str(path))
+    # a process prints warnings through logging's last-resort handler; pytest's handler takes them here
+    printed = done.stderr + "".join(record.getMessage() + "\n" for record in caplog.records)
+    assert "Traceback" not in printed
+    assert expect_errors.printed_diagnostics(printed, path) == errors, printed
+    assert expect_errors.printed_diagnostics(printed, path, kind="warning") == warnings, printed
+    assert done.returncode == (1 if errors else 0), printed
+    if clean:
+        assert printed == "" and "states" in done.stdout, printed
 
 
 def test_missing_ground_is_named_as_such_with_the_circuit_components():
@@ -94,43 +105,34 @@ end FreeMasses;
     assert len(mphlang.load(path).structured.layout.states) == 4
 
 
-def _balance_error(tmp_path, text: str) -> str:
-    path = tmp_path / "Unbalanced.mph"
-    path.write_text(text)
-    with pytest.raises(CompileError) as info:
-        assert mphlang.load(path).flat is None
-    return str(info.value)
-
-
-def test_too_few_equations_names_the_variable_no_equation_determines(tmp_path):
+def test_too_few_equations_names_the_variable_no_equation_determines(mph):
     """`z - z` cancels, so z is in no equation: the count alone would not say which is free."""
-    rendered = _balance_error(tmp_path, """model Under
-  Real x(start = 1, fixed = true);
-  Real y;
-  Real z;
-equation
-  der(x) = -x + y;
-  y = 2*x + z - z;
-end Under;
-""")
-    assert "error[EF009]: the model `Under` has 2 equations for 3 unknowns (too few equations)" in rendered
-    assert "note: no equation determines `z`\n" in rendered
-    assert "Unbalanced.mph:4:8: note: `z` is declared here" in rendered
+    printed = mph("check", str(HERE / "too_few_equations.mph")).stderr
+    assert "error[EF009]: the model `TooFewEquations` has 2 equations for 3 unknowns (too few equations)" in printed
+    assert "note: no equation determines `z`\n" in printed
+    assert "too_few_equations.mph:6:8: note: `z` is declared here" in printed
 
 
-def test_too_many_equations_names_the_equations_in_excess(tmp_path):
-    rendered = _balance_error(tmp_path, """model Over
-  Real x(start = 1, fixed = true);
-  Real y;
-equation
-  der(x) = -x + y;
-  y = 2*x;
-  y = 3*time;
-end Over;
-""")
-    assert "these 3 equations determine only 2 variables (`x`, `y`): one of them is in excess" in rendered
-    for line, text in ((5, "der(x) = y - x"), (6, "y = 2*x"), (7, "y = 3*time")):
-        assert f"Unbalanced.mph:{line}:3: note: {text}" in rendered
+def test_too_many_equations_names_the_equations_in_excess(mph):
+    printed = mph("check", str(HERE / "too_many_equations.mph")).stderr
+    assert "these 3 equations determine only 2 variables (`x`, `y`): one of them is in excess" in printed
+    for line, text in ((6, "der(x) = y - x"), (7, "y = 2*x"), (8, "y = 3*time")):
+        assert f"too_many_equations.mph:{line}:3: note: {text}" in printed
+
+
+def test_redundant_initial_conditions_are_named_in_the_warning(mph, caplog):
+    with caplog.at_level(logging.WARNING):
+        assert mph("check", str(HERE / "redundant_pendulum.mph")).returncode == 0
+    assert "warning[ES021]: redundant initial conditions left out: y = -0.8 (start, fixed = true) and 1 more" \
+        in caplog.text
+    assert "redundant_pendulum.mph:9:8: note: also left out: vy = 0 (start, fixed = true)" in caplog.text
+
+
+def test_tank_levels_set_by_an_initial_equation_and_a_start_value(mph):
+    done = mph("check", str(HERE / "tank_levels.mph"))
+    assert "states (2): t1.port.p, t2.port.p" in done.stdout
+    assert "  initial equations: t1.port.p = 200000.0\n" in done.stdout, done.stdout
+    assert "fixed to their start values (under-determined otherwise): t2.port.p\n" in done.stdout
 
 
 TANK = """model Tanks "Two tanks whose port pressures are the states, joined by a restriction"
