@@ -45,3 +45,12 @@ def test_the_goldens_show_the_decisions():
     rlc = (GOLDENS / "electrical__RLC.txt").read_text()
     assert "blocks (12: 12 explicit):" in rlc and "initialization: fixed l.i, c.v" in rlc
     assert "state sets: none\n" in rlc
+
+
+def test_the_readme_excerpt_is_lines_of_the_golden():
+    """README.md's excerpt of `mph check --format structure` is what the pendulum's golden says."""
+    readme = (ROOT / "README.md").read_text()
+    command = "$ mph check --format structure models/mechanical/CartesianPendulum.mph\n"
+    excerpt = readme.split(command)[1].split("```")[0].splitlines()
+    golden = (GOLDENS / "mechanical__CartesianPendulum.txt").read_text().splitlines()
+    assert len(excerpt) >= 5 and all(line in golden for line in excerpt)
