@@ -173,6 +173,7 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
             _start_function(structured, plan, printer),
             _refine_function(structured, plan, printer, derivatives),
             _param_update_function(plan, printer),
+            _parameter_jacobian_source(residuals, structured, plan, printer),
             event_source(structured, plan, _function, events),
             _relation_values_function(events.frozen, plan),
             _metadata(structured, plan, len(events.frozen), outputs[0]),
@@ -425,6 +426,32 @@ def _jacobian_function(name: str, residuals, plan: _Plan, printer: Printer, row_
     ])
 
 
+def _parameter_jacobian_source(residuals, structured: StructuredDAE, plan: _Plan, printer: Printer) -> str:
+    """`param_jacobian` and `init_param_jacobian`: dF/dp and d(initial equations)/dp, exact.
+
+    Each residual is differentiated symbolically by the parameters it reads (discrete variables,
+    which change only at events, are not parameters here). Values come in the order of
+    PARAM_JACOBIAN_PATTERN = [rows, columns] (columns index p) like the other Jacobians, and
+    the forward sensitivity equations F_y s + F_y' s' + F_p = 0 (`runtime.analysis.sensitivity`)
+    read them; `make_system` puts both into `DAESystem.jac_p`.
+    """
+    columns = {symbolic.var(v.name): k for k, v in enumerate(plan.params) if v.variability != Variability.DISCRETE}
+    parts = []
+    for name, rows in (("param_jacobian", residuals),
+                       ("init_param_jacobian", [eq.residual for eq in structured.init.equations])):
+        ((r, c, exprs),) = _jacobian_entries(rows, lambda i: i, (columns.get,))
+        table = IndexTable(f"_{name.upper()}_IX")
+        body = _vector_body(exprs, "_v", printer, table) if exprs else None
+        if body is None:
+            lines, values = _body(exprs, printer)
+            body, unpack = [*lines, f"    return np.array([{', '.join(values)}], dtype=float)"], _UNPACK
+        else:
+            body, unpack = [*body, "    return _v"], ARRAYS_LINE
+        parts += [*_table_lines(table), f"{name.upper()}_PATTERN = {_json_literal([r, c])}", "", "",
+                  f"def {name}(t, y, yp, p, u):", unpack, *_guarded(body, f"np.full({len(exprs)}, nan)"), "", ""]
+    return "\n".join(parts).rstrip()
+
+
 def _constant_in_solved(cy, ey, cp, ep, plan: _Plan) -> bool:
     """Whether F is linear in (y' of the states, algebraic y) with a matrix of parameters only:
     then one Newton step from any point solves F = 0 for them (`runtime.projection`)."""
@@ -581,6 +608,7 @@ def _metadata(structured: StructuredDAE, plan: _Plan, n_relations: int, output_n
         "state_groups": _state_groups(structured),
         "discrete": [sum(1 for v in plan.params if v.variability != Variability.DISCRETE), len(plan.params)],
         "relations": [len(plan.params), len(plan.params) + n_relations],
+        "structural": {name: what for name, what in structured.flat.structural.items()},
     }
     return f"METADATA = json.loads({json.dumps(meta)!r})"
 
@@ -591,9 +619,9 @@ def make_system(source=""):
     from dataclasses import replace
 
     try:
-        from mphlang.runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern
+        from mphlang.runtime.system import AssertInfo, DAESystem, EventIndicator, ParameterJacobian, SparsityPattern
     except ImportError:  # a standalone copy written by `mph compile`
-        from mphlang_runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern
+        from mphlang_runtime.system import AssertInfo, DAESystem, EventIndicator, ParameterJacobian, SparsityPattern
     meta = METADATA
     n = len(meta["names"])
 
@@ -627,6 +655,13 @@ def make_system(source=""):
         when_conditions=when_conditions if WHEN_INFO else None, when_actions=list(WHEN_ACTIONS),
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),
         relations=tuple(meta["relations"]), relation_values=relation_values,
+        structural_params=dict(meta.get("structural", {})),
+        jac_p=ParameterJacobian(
+            param_jacobian, SparsityPattern(np.array(PARAM_JACOBIAN_PATTERN[0], dtype=np.int64),
+                                            np.array(PARAM_JACOBIAN_PATTERN[1], dtype=np.int64), (n, len(p))),
+            init_param_jacobian, SparsityPattern(np.array(INIT_PARAM_JACOBIAN_PATTERN[0], dtype=np.int64),
+                                                 np.array(INIT_PARAM_JACOBIAN_PATTERN[1], dtype=np.int64),
+                                                 (n_init, len(p)))),
     )
     if simplified_residual is not None:  # the model has homotopy(): its simplified system, same layout
         system.simplified = replace(

@@ -183,6 +183,10 @@ class FlatModel:
     """From `annotation(experiment(...))`: StartTime, StopTime, Tolerance, Interval."""
     description: str = ""
     span: Span | None = None
+    structural: dict[str, str] = field(default_factory=dict)
+    """Parameters whose values were used while flattening (array sizes, `for` ranges, `if`
+    conditions, the experiment annotation): name -> what needed the value. Their values are
+    built into the model, so a new value needs a new compile."""
 
     def unknowns(self) -> list[FlatVariable]:
         """Continuous and discrete variables that are not top-level inputs."""

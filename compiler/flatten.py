@@ -168,11 +168,14 @@ class Flattener:
         self.errors = self.builder.errors + self.errors
         if self.errors:
             raise CompileError(sorted(_unique(self.errors), key=_location))
+        experiment = self._experiment(root.cls)
+        structural = {name: what for name, what in self.builder.evaluated.items() if name in self.variables}
         return FlatModel(
             name=root.cls.full_name, variables=self.variables, equations=tuple(self.equations),
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
-            functions=self.functions, experiment=self._experiment(root.cls),
+            functions=self.functions, experiment=experiment,
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
+            structural=structural,
         )
 
     def error(self, code: str, message: str, span: Span | None, *notes: Note) -> None:

@@ -199,6 +199,11 @@ class Instantiator:
         self._evaluating: list[str] = []
         self._error_keys: set = set()
         self.failed: set[str] = set()
+        self.evaluated: dict[str, str] = {}
+        """Parameters whose values were needed while flattening (path -> what needed it first):
+        changing one of them changes the model itself, not a value of its generated code."""
+        self._shape_refs: set[int] = set()
+        """ids of the references that are the first argument of `size` or `ndims` (see `evaluate`)."""
         self._types: dict[tuple[int, int], tuple] = {}
         """Paths whose instantiation failed (already reported)."""
 
@@ -565,6 +570,7 @@ class Instantiator:
             target = self.locate(ref, scope, lexical, loop, lambda e, end: self._index(e, scope, lexical, loop, end))
             return self.value_of_target(target, ref, what)
 
+        self._shape_refs.update(_shape_references(expr))
         try:
             value = symbolic.to_symbolic(expr, resolve, call=self._structural_call(scope, lexical, what))
         except symbolic.SymbolicError as err:
@@ -619,6 +625,8 @@ class Instantiator:
                 ref.span, (Note(f"`{leaf.path}` is declared here", leaf.span),))
         if leaf.path in self._values:
             return self._values[leaf.path]
+        if id(ref) not in self._shape_refs:  # size(a, 1) reads a's values, but only its shape counts
+            self.evaluated.setdefault(leaf.path, what)
         if leaf.path in self._evaluating:
             chain = " -> ".join(self._evaluating[self._evaluating.index(leaf.path):] + [leaf.path])
             raise StructuralError("EI006", f"parameter binding cycle: {chain}", ref.span)
@@ -731,3 +739,19 @@ __all__ = [
     "ATTRIBUTES", "BoundExpr", "ClassInfo", "Instance", "InstanceTree", "Instantiator", "Mod",
     "StructuralError", "index_mod", "instantiate", "pick_element",
 ]
+
+
+def _shape_references(expr) -> list[int]:
+    """ids of the component references that are the first argument of a `size` or `ndims` call in
+    `expr`: evaluating such a call reads the array's values, but only its shape is used."""
+    found, stack = [], [expr]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.Call) and node.func.dotted in ("size", "ndims") and node.args \
+                and isinstance(node.args[0], ast.ComponentRef):
+            found.append(id(node.args[0]))
+        if isinstance(node, (tuple, list)):
+            stack.extend(node)
+        elif hasattr(node, "__dataclass_fields__"):
+            stack.extend(getattr(node, name) for name in node.__dataclass_fields__)
+    return found

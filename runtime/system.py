@@ -44,6 +44,22 @@ class SparsityPattern:
 
 
 @dataclass(frozen=True)
+class ParameterJacobian:
+    """dF/dp and d(initial equations)/dp, exact (generated symbolically), for forward sensitivities.
+
+    Columns index p (the discrete variables at its end have none); values come in the order of
+    the patterns, as for the other Jacobians.
+    """
+
+    values: JacobianFn
+    """(t, y, yp, p, u) -> values of dF/dp in `pattern`."""
+    pattern: SparsityPattern
+    init_values: Callable | None = None
+    """(t, y, yp, p, u) -> values of d(init_residual)/dp in `init_pattern`."""
+    init_pattern: SparsityPattern | None = None
+
+
+@dataclass(frozen=True)
 class EventIndicator:
     """One zero-crossing function g_k(t, y, y', p, u); an event when its sign changes."""
 
@@ -150,6 +166,12 @@ class DAESystem:
     argument (same y, y', p and rows), or None when the model has no homotopy. Consistent
     initialization continues from it when Newton fails on the actual equations
     (`runtime.initialization.initialize(..., simplified=...)`)."""
+
+    jac_p: ParameterJacobian | None = None
+    """dF/dp (and of the initial equations), for forward sensitivities; None if not generated."""
+    structural_params: dict[str, str] = field(default_factory=dict)
+    """Parameters whose values were built into the model while flattening (array sizes, `if`
+    conditions, ...): name -> what needed it. Changing one needs a new compile."""
 
     def __post_init__(self) -> None:
         if self.nominal is None:
