@@ -64,6 +64,24 @@ COMMAND_HELP = {
                 "Write DIR/model.py (the generated residual and Jacobians), DIR/mphlang_runtime/ (the\n"
                 "solvers, numpy and scipy only) and DIR/run.py, which simulates and writes result.csv.",
                 ["mph compile models/electrical/RLC.mph -o build/rlc && python build/rlc/run.py"]),
+    "sweep": ("a parameter study on one compile, in parallel",
+              "Run the model once per parameter set (every combination of the -p values, the lists side by\n"
+              "side with --design zip, or --samples N points of a Latin hypercube with --design lhs) and\n"
+              "write one row per run: the parameters, the criteria, status and message (a failed run is\n"
+              "recorded, never stops the study). Runs go to a local process pool (--workers, default every\n"
+              "core) or a Dask cluster (--scheduler). FILE may be a study file (.toml/.json, its [sweep]).",
+              ["mph sweep models/mechanical/DampedOscillator.mph -p springDamper.d=1:20:1 "
+               "--criteria 'ise=integral(mass.s^2)' -o table.csv",
+               "mph sweep models/electrical/RLC.mph -p r.R=5:50 -p c.C=50e-6:200e-6 --design lhs --samples 100 "
+               "--criteria 'peak=max(c.v)' --criteria 'overshoot(c.v)' -o lhs.csv",
+               "mph sweep study.toml --scheduler tcp://127.0.0.1:8786"]),
+    "optimize": ("global search then local refinement over simulation criteria",
+                 "Minimise the study's objective over the free parameters within their bounds: differential\n"
+                 "evolution (its population evaluated in parallel) then Nelder-Mead from the best designs\n"
+                 "(method de+nm), or L-BFGS-B with exact gradients from forward sensitivities (method\n"
+                 "gradient). Constraints add penalties. Writes the history of every evaluation and a\n"
+                 "convergence plot when the study asks for them.",
+                 ["mph optimize study.toml", "mph optimize study.toml --scheduler tcp://127.0.0.1:8786"]),
     "repl": ("interactive shell",
              "Load a model, read its equations, ask why a variable is a state, change parameters and\n"
              "re-simulate without recompiling. Reads commands from a pipe too. Type `help` inside.",
@@ -349,6 +367,111 @@ def _cmd_compile(args) -> int:
     return 0
 
 
+def _sweep_request(args):
+    """(model, values, criteria, options, simulate arguments, output) from a study file and the options."""
+    from .study import load_study, sweep_values
+
+    study = None
+    if args.file.endswith((".toml", ".json")):
+        study = load_study(args.file)
+        model = study.load_model()
+    else:
+        model = _model(args)
+    section = study.sweep if study else {}
+    values = {name: sweep_values(name, spec) for name, spec in section.get("parameters", {}).items()}
+    for item in args.param or []:
+        name, sep, spec = item.partition("=")
+        if not sep or not name.strip() or not spec.strip():
+            raise UsageError(f"-p must look like NAME=LO:HI:STEP, NAME=A,B,C or NAME=LO:HI, got `{item}`")
+        values[name.strip()] = sweep_values(name.strip(), spec.strip())
+    if not values:
+        raise UsageError("give the parameters to vary: -p NAME=LO:HI:STEP (or a study file with [sweep.parameters])")
+    criteria = dict(study.criteria) if study else {}
+    criteria.update(_criteria_options(args.criteria))
+    simulate = study.simulate_args() if study else {"params": {}, "inputs": {}}
+    simulate.update({k: v for k, v in (("start", args.start), ("stop", args.stop), ("interval", args.interval),
+                                        ("points", args.points), ("solver", args.solver), ("rtol", args.rtol),
+                                        ("atol", args.atol)) if v is not None})
+    simulate["params"].update({k: _number(v, f"--set {k}") for k, v in _parse_assignments(args.set, "--set").items()})
+    simulate["inputs"].update(_inputs(args.input))
+    options = {"design": args.design or section.get("design", "grid"),
+               "samples": args.samples if args.samples is not None else section.get("samples"),
+               "seed": args.seed if args.seed is not None else section.get("seed"),
+               "workers": args.workers if args.workers is not None else section.get("workers")}
+    output = args.output or (str(study.file(section["output"])) if study and "output" in section else None)
+    return model, values, criteria, options, simulate, output or f"{Path(args.file).stem}_sweep.csv"
+
+
+def _criteria_options(items) -> dict:
+    """--criteria NAME=EXPR or EXPR (named by its text)."""
+    named = {}
+    for item in items or []:
+        name, sep, text = item.partition("=")
+        if sep and name.strip().isidentifier():
+            named[name.strip()] = text.strip()
+        else:
+            named[item.strip()] = item.strip()
+    return named
+
+
+def _cmd_sweep(args) -> int:
+    from .analyses import ProgressText
+
+    model, values, criteria, options, simulate, output = _sweep_request(args)
+    if not output.endswith(".csv"):
+        raise UsageError(f"-o {output}: the table is written as CSV; the file must end with .csv")
+    if not Path(output).resolve().parent.is_dir():
+        raise UsageError(f"-o {output}: no such folder: {Path(output).parent}")
+    bar = None if args.no_progress or not sys.stderr.isatty() else ProgressText()
+    started = time.perf_counter()
+    try:
+        table = model.sweep(values, criteria, progress=bar, scheduler=args.scheduler, **options, **simulate)
+    finally:
+        if bar is not None:
+            bar.close()
+    table.to_csv(output, index=False)
+    failed = table[table["status"] == "failed"]
+    where = "a Dask cluster" if args.scheduler else f"{options['workers'] or 'every'} worker(s)"
+    print(f"sweep: {len(table)} runs ({len(failed)} failed) on {where}, "
+          f"{time.perf_counter() - started:.2f} s -> {output}")
+    for _, row in failed.head(3).iterrows():
+        print(f"  failed: {row['message']}", file=sys.stderr)
+    return 1 if len(table) and len(failed) == len(table) else 0
+
+
+def _cmd_optimize(args) -> int:
+    from .study import load_study
+
+    study = load_study(args.file)
+    section = study.optimize
+    if "objective" not in section or "parameters" not in section:
+        raise UsageError(f"{args.file}: [optimize] needs `objective` and [optimize.parameters] (name = [lo, hi])")
+    model = study.load_model()
+    options = dict(section.get("options", {}))
+    history, plot = study.file(options.pop("history", None)), study.file(options.pop("plot", None))
+    workers = args.workers if args.workers is not None else options.pop("workers", None)
+    options.pop("workers", None)
+    simulate = study.simulate_args()
+    simulate.update({k: v for k, v in (("start", args.start), ("stop", args.stop), ("interval", args.interval),
+                                        ("points", args.points), ("solver", args.solver), ("rtol", args.rtol),
+                                        ("atol", args.atol)) if v is not None})
+    result = model.optimize(section["objective"], section["parameters"], method=args.method or section.get(
+        "method", "de+nm"), constraints=section.get("constraints"), criteria=study.criteria,
+        seed=args.seed if args.seed is not None else section.get("seed"), options=options, workers=workers,
+        scheduler=args.scheduler, progress=not args.no_progress, history=history, plot=plot, **simulate)
+    values = ", ".join(f"{name} = {value:.8g}" for name, value in result.x.items())
+    print(f"optimum: {values}; objective {result.fun:.8g} ({result.method}, {result.nfev} simulations, "
+          f"{result.seconds:.1f} s)")
+    for name, value in result.criteria.items():
+        if name not in ("status", "message", "seconds", "objective") and not name.startswith("constraint"):
+            print(f"  {name} = {value:.8g}")
+    print(f"  {result.message}")
+    for label, path in (("history", history), ("convergence plot", plot)):
+        if path is not None:
+            print(f"  {label} -> {path}")
+    return 0 if result.success else 1
+
+
 def _cmd_repl(args) -> int:
     from .repl import run_repl
 
@@ -400,6 +523,54 @@ def _add_simulate(commands, common) -> None:
     simulate.set_defaults(run=_cmd_simulate)
 
 
+def _add_run_options(sub) -> None:
+    """The simulation settings of sweep and optimize (defaults: the study, then the experiment)."""
+    sub.add_argument("--start", type=float, default=None, metavar="T0", help="start time")
+    sub.add_argument("--stop", type=float, default=None, metavar="T", help="stop time")
+    grid = sub.add_mutually_exclusive_group()
+    grid.add_argument("--interval", type=float, default=None, metavar="DT", help="output interval")
+    grid.add_argument("--points", type=int, default=None, metavar="N", help="number of output points")
+    sub.add_argument("--solver", choices=["bdf", "radau"], default=None, help="bdf (default) or radau")
+    sub.add_argument("--rtol", type=float, default=None, metavar="R", help="relative tolerance")
+    sub.add_argument("--atol", type=float, default=None, metavar="A", help="absolute tolerance")
+    sub.add_argument("--scheduler", default=None, metavar="ADDR",
+                     help="a Dask scheduler address (tcp://host:8786); default: a local process pool")
+    sub.add_argument("--no-progress", action="store_true", help="no progress bar on the terminal")
+
+
+def _add_sweep(commands, common) -> None:
+    sweep = _command(commands, "sweep", common)
+    _add_model_args(sweep)
+    sweep.add_argument("-p", "--param", action="append", metavar="NAME=SPEC",
+                       help="a parameter to vary: LO:HI:STEP, A,B,C, or LO:HI (bounds for --design lhs)")
+    sweep.add_argument("--criteria", action="append", metavar="[NAME=]EXPR",
+                       help="a criterion per run, e.g. 'peak=max(c.v)' (repeatable; vocabulary in the README)")
+    sweep.add_argument("--design", choices=["grid", "zip", "lhs"], default=None,
+                       help="grid: every combination (default); zip: the lists side by side; lhs: Latin hypercube")
+    sweep.add_argument("--samples", type=int, default=None, metavar="N", help="runs of a Latin hypercube")
+    sweep.add_argument("--seed", type=int, default=None, metavar="S", help="seed of the Latin hypercube")
+    sweep.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="local processes (default: every core; 1 runs in this process)")
+    sweep.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed parameter value of every run")
+    sweep.add_argument("--input", action="append", metavar="NAME=VALUE|CSV", help="drive a top-level input")
+    sweep.add_argument("-o", "--output", default=None, metavar="TABLE.csv",
+                       help="the table (default: FILE's name with _sweep.csv)")
+    _add_run_options(sweep)
+    sweep.set_defaults(run=_cmd_sweep)
+
+
+def _add_optimize(commands, common) -> None:
+    optimize = _command(commands, "optimize", common)
+    optimize.add_argument("file", metavar="STUDY", help="the study file (.toml or .json; format in the README)")
+    optimize.add_argument("--method", choices=["de+nm", "gradient"], default=None,
+                          help="override the study's method")
+    optimize.add_argument("--seed", type=int, default=None, metavar="S", help="override the study's seed")
+    optimize.add_argument("--workers", type=int, default=None, metavar="N",
+                          help="local processes for the population (default: every core)")
+    _add_run_options(optimize)
+    optimize.set_defaults(run=_cmd_optimize)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every `mph` command."""
     common = argparse.ArgumentParser(add_help=False)
@@ -440,6 +611,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_args(compile_)
     compile_.add_argument("-o", "--output", required=True, metavar="DIR", help="folder to write")
     compile_.set_defaults(run=_cmd_compile)
+
+    _add_sweep(commands, common)
+    _add_optimize(commands, common)
 
     repl = _command(commands, "repl", common)
     _add_model_args(repl, file_required=False)

@@ -39,6 +39,42 @@ def _check_names(given: dict | None, known: list[str], what: str) -> None:
             raise ModelUsageError(f"the model has no {what} `{name}`{hint}{listing}")
 
 
+def check_parameters(system, given) -> None:
+    """ModelUsageError for a name that is no parameter, a structural one, or one computed from others.
+
+    A structural parameter's value was built into the model while flattening (an array size,
+    an `if` condition): a new value needs a new compile, so silently running the old model
+    would be wrong. A parameter bound to others (`R2 = 2*R1`) is recomputed from them before
+    every run, so a value given for it would be overwritten.
+    """
+    _check_names(given, system.param_names, "parameter")
+    for name in given or {}:
+        why = system.structural_params.get(name)
+        if why is not None:
+            raise ModelUsageError(f"`{name}` is a structural parameter (its value fixes {why} while flattening): "
+                                  f"a new value needs a new compile; change it in the model file")
+    dependent = dependent_parameters(system, given)
+    if dependent:
+        raise ModelUsageError(f"`{dependent[0]}` is computed from other parameters (its binding); "
+                              f"set those instead")
+
+
+def dependent_parameters(system, names) -> list[str]:
+    """Those of `names` that `param_update` recomputes from other parameters (bound parameters)."""
+    if system.param_update is None:
+        return []
+    index = {name: i for i, name in enumerate(system.param_names)}
+    base = np.asarray(system.param_update(np.array(system.p, float)), float)
+    found = []
+    for name in names or ():
+        k = index[name]
+        probe = base.copy()
+        probe[k] = base[k] + 1.0 + abs(base[k])  # a value the binding would not give back
+        if np.asarray(system.param_update(probe), float)[k] != probe[k]:
+            found.append(name)
+    return found
+
+
 class Model:
     """A model class in a `.mph` file, with its compiled stages."""
 
@@ -105,8 +141,30 @@ class Model:
         """
         before = dict(self.timings)  # compile stages already paid for by an earlier call count 0 now
         system = self.system if progress is None else _reporting(self.system, progress)
-        _check_names(params, system.param_names, "parameter")
+        s = self.settings(start, stop, interval=interval, points=points, solver=solver, rtol=rtol, atol=atol,
+                          params=params, inputs=inputs)
+        started = time.perf_counter()
+        result = run_simulation(system, s.t0, s.t1, solver=s.solver, rtol=s.rtol, atol=s.atol, interval=s.interval,
+                                points=s.points, params=s.params, inputs=s.inputs, simplified=system.simplified)
+        self.timings["simulate"] = time.perf_counter() - started
+        result.timings.update({stage: seconds - before.get(stage, 0.0) for stage, seconds in self.timings.items()})
+        return result
+
+    def settings(self, start: float | None = None, stop: float | None = None, *, interval=None, points=None,
+                 solver: str = "bdf", rtol: float | None = None, atol: float | None = None,
+                 params: dict | None = None, inputs: dict | None = None):
+        """The simulation settings (`runtime.analysis.runs.RunSettings`) with the experiment's defaults;
+        ModelUsageError for an unknown, structural or bound parameter or an unknown input."""
+        from .runtime.analysis.runs import RunSettings
+        from .runtime.simulate import solver_class
+
+        system = self.system
+        check_parameters(system, params)
         _check_names(inputs, system.input_names, "input")
+        try:
+            solver_class(solver)
+        except ValueError as exc:
+            raise ModelUsageError(str(exc)) from None
         experiment = system.experiment
         t0 = experiment.get("StartTime", 0.0) if start is None else start
         t1 = experiment.get("StopTime", 1.0) if stop is None else stop
@@ -114,12 +172,8 @@ class Model:
             interval = experiment["Interval"]
         rtol = experiment.get("Tolerance", 1e-6) if rtol is None else rtol
         atol = rtol * 1e-2 if atol is None else atol
-        started = time.perf_counter()
-        result = run_simulation(system, t0, t1, solver=solver, rtol=rtol, atol=atol, interval=interval,
-                                points=points, params=params, inputs=inputs, simplified=system.simplified)
-        self.timings["simulate"] = time.perf_counter() - started
-        result.timings.update({stage: seconds - before.get(stage, 0.0) for stage, seconds in self.timings.items()})
-        return result
+        return RunSettings(float(t0), float(t1), solver, float(rtol), float(atol), interval, points,
+                           dict(params or {}), dict(inputs or {}))
 
     def linearize(self, t: float = 0.0, params: dict | None = None, inputs: dict | None = None):
         """A, B, C, D about the state at time `t` (inputs: top-level `input`s; outputs: `output`s).
@@ -134,7 +188,7 @@ class Model:
         from .runtime.simulate import input_function, resolve_params
 
         system = self.system
-        _check_names(params, system.param_names, "parameter")
+        check_parameters(system, params)
         _check_names(inputs, system.input_names, "input")
         t0 = system.experiment.get("StartTime", 0.0)
         p = resolve_params(system, params)
@@ -155,6 +209,46 @@ class Model:
         except InitializationError as exc:
             raise ModelUsageError(f"cannot linearize at t = {t}: {exc}") from None
         return linearize(system, max(t, t0), y, yp, p, u(max(t, t0)), list(system.output_signals))
+
+    def sweep(self, values, criteria=None, *, design: str = "grid", samples: int | None = None,
+              seed: int | None = None, workers: int | None = None, scheduler=None, progress=True, **simulate):
+        """A parameter study on one compile: a pandas table, one row per run.
+
+        `values` maps parameter names to lists (design "grid": every combination; "zip": the
+        lists side by side) or to (lo, hi) bounds (design "lhs": `samples` points of a Latin
+        hypercube, `seed` for reproducibility); a list of dicts or a DataFrame gives the runs
+        themselves. `criteria` maps names to criterion texts (`mphlang.criteria`) or callables
+        f(result) -> float. Runs go to a process pool of `workers` (default: every core; 1 runs
+        here) or to a Dask cluster (`scheduler`: an address or a `dask.distributed.Client`).
+        The table has a column per parameter and criterion, then `status`, `message` (why a
+        run failed; it never stops the study) and `seconds`. `simulate` takes the arguments of
+        `simulate` (start, stop, solver, rtol, params, inputs, ...). `mphlang.analyses.to_xarray`
+        turns a grid into an xarray Dataset.
+        """
+        from .analyses import sweep
+
+        return sweep(self, values, criteria, design=design, samples=samples, seed=seed, workers=workers,
+                     scheduler=scheduler, progress=progress, **simulate)
+
+    def optimize(self, objective, params: dict, *, method: str = "de+nm", constraints=None, criteria=None,
+                 seed: int | None = None, options: dict | None = None, workers: int | None = None,
+                 scheduler=None, progress=True, history=None, plot=None, **simulate):
+        """Minimise `objective` (a criterion text, a name in `criteria`, or a callable f(result))
+        over `params` = {name: (lo, hi)}.
+
+        method "de+nm": differential evolution with the population run in parallel (`workers`,
+        `scheduler` as in `sweep`), then Nelder-Mead from the best few designs; "gradient":
+        L-BFGS-B with exact gradients from forward sensitivities. `constraints` are
+        [{"criterion": ..., "max": ..., "min": ..., "weight": ...}] penalties; `seed` makes the
+        search reproducible; `options`: maxiter, popsize, polish (Nelder-Mead starts), tol, x0.
+        Returns an `OptimizationResult` (x, fun, criteria, history as a pandas table); `history`
+        and `plot` name files for the history CSV and the convergence plot.
+        """
+        from .analyses import optimize
+
+        return optimize(self, objective, params, method=method, constraints=constraints, criteria=criteria,
+                        seed=seed, options=options, workers=workers, scheduler=scheduler, progress=progress,
+                        history=history, plot=plot, **simulate)
 
     def check(self):
         """The structural report of `mph check`: a dict (the JSON schema in the README) that prints as text."""

@@ -129,7 +129,7 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
              points: int | None = None, params: dict[str, float] | None = None,
              inputs: dict | None = None, max_step: float = np.inf,
              first_step: float | None = None, algebraic_error_test: bool = False,
-             simplified: DAESystem | None = None) -> SimulationResult:
+             simplified: DAESystem | None = None, run_factory: Callable | None = None) -> SimulationResult:
     """Integrate `system` from t0 to t1 and return its trajectories on the output grid.
 
     `params` overrides parameters by name; `inputs` gives each top-level input as a constant,
@@ -138,6 +138,8 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
     `algebraic_error_test` includes the algebraic variables in the local error test
     (see `DaeSolver`, item 8). `simplified` is the system with every `homotopy(actual,
     simplified)` replaced by its simplified argument, for the initialization (`initialize`).
+    `run_factory(cls, options, system, t0, t1, y0, yp0, p, u, recorder)`, when given, builds
+    the `loop.Run` (an analysis whose solvers carry more than the state, e.g. sensitivities).
     """
     cls = solver_class(solver)
     p = resolve_params(system, params)
@@ -163,11 +165,16 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
         cls = NoUnknowns
     start = time.perf_counter()
 
-    def make_solver(sys_, t, y, yp, t_bound, p_):
-        return cls(sys_, t, y, yp, t_bound, rtol=rtol, atol=atol, p=p_, u=u, max_step=max_step,
-                   first_step=first_step, algebraic_error_test=algebraic_error_test)
+    options = {"rtol": rtol, "atol": atol, "u": u, "max_step": max_step, "first_step": first_step,
+               "algebraic_error_test": algebraic_error_test}
 
-    run = Run(make_solver, system, t0, t1, y0, yp0, p, u, recorder)
+    def make_solver(sys_, t, y, yp, t_bound, p_):
+        return cls(sys_, t, y, yp, t_bound, p=p_, **options)
+
+    if run_factory is None:
+        run = Run(make_solver, system, t0, t1, y0, yp0, p, u, recorder)
+    else:
+        run = run_factory(cls, options, system, t0, t1, y0, yp0, p, u, recorder)
     status, message = run.run()
     timings["integrate"] = time.perf_counter() - start
     return _result(system, recorder, run.p, u, status, message, run.t, run.stats(), timings, run.events)

@@ -383,8 +383,8 @@ def check_all(criteria: dict, names) -> None:
 
 
 def evaluate_all(criteria: dict, result) -> dict[str, float]:
-    """{name: value}; NaN for every criterion of a run that did not succeed."""
-    if getattr(result, "status", "success") != "success":
+    """{name: value}; NaN for every criterion of a failed run (a terminated one has its values)."""
+    if getattr(result, "status", "success") == "failed":
         return {name: math.nan for name in criteria}
     return {name: float(item(result)) for name, item in criteria.items()}
 
