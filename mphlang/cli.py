@@ -352,7 +352,23 @@ def has_display() -> bool:
 def _cmd_linearize(args) -> int:
     from .report import format_linearization
 
-    print(format_linearization(_model(args).linearize(t=args.at)))
+    for option in ("bode", "nyquist", "step"):
+        target = getattr(args, option)
+        if target is not None and not target.endswith(".png"):
+            raise UsageError(f"--{option} {target}: the plot is written as PNG; the file must end with .png")
+    lin = _model(args).linearize(t=args.at, outputs=args.output)
+    print(format_linearization(lin))
+    plots = [(option, getattr(args, option)) for option in ("bode", "nyquist", "step") if getattr(args, option)]
+    if plots and (not lin.inputs or not lin.outputs):
+        raise UsageError("a frequency response needs inputs (top-level `input`s) and outputs "
+                         "(top-level `output`s or --output NAME)")
+    for option, target in plots:
+        getattr(lin, option)(file=target)
+        print(f"{option} plot written to {target}")
+    if lin.inputs and lin.outputs:
+        zeros = lin.zeros()
+        print(f"zeros ({lin.inputs[0]} -> {lin.outputs[0]}): "
+              + (", ".join(f"{z.real:.6g}{z.imag:+.6g}j" if z.imag else f"{z.real:.6g}" for z in zeros) or "none"))
     return 0
 
 
@@ -605,6 +621,11 @@ def build_parser() -> argparse.ArgumentParser:
     linearize = _command(commands, "linearize", common)
     _add_model_args(linearize)
     linearize.add_argument("--at", type=float, default=0.0, metavar="T", help="time of the operating point")
+    linearize.add_argument("--output", action="append", default=None, metavar="NAME",
+                           help="a variable as an output (repeatable; default: the top-level outputs)")
+    linearize.add_argument("--bode", default=None, metavar="OUT.png", help="write the Bode plot (first channel)")
+    linearize.add_argument("--nyquist", default=None, metavar="OUT.png", help="write the Nyquist plot")
+    linearize.add_argument("--step", default=None, metavar="OUT.png", help="write the step response")
     linearize.set_defaults(run=_cmd_linearize)
 
     compile_ = _command(commands, "compile", common)

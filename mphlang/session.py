@@ -175,8 +175,11 @@ class Model:
         return RunSettings(float(t0), float(t1), solver, float(rtol), float(atol), interval, points,
                            dict(params or {}), dict(inputs or {}))
 
-    def linearize(self, t: float = 0.0, params: dict | None = None, inputs: dict | None = None):
-        """A, B, C, D about the state at time `t` (inputs: top-level `input`s; outputs: `output`s).
+    def linearize(self, t: float = 0.0, params: dict | None = None, inputs: dict | None = None,
+                  outputs: list[str] | None = None):
+        """A, B, C, D about the state at time `t` (inputs: top-level `input`s; outputs: `output`s,
+        or the variables named in `outputs`). The result gives `bode()`, `nyquist()`, `step()`,
+        `poles()`, `zeros()`, `to_scipy()` and `to_control()`.
 
         For `t` after the start time the model is simulated to `t` first; the
         point is then made consistent with the states held.
@@ -208,7 +211,12 @@ class Model:
             y, yp = initialize(point, max(t, t0), p, u(max(t, t0)), simplified=simplified)
         except InitializationError as exc:
             raise ModelUsageError(f"cannot linearize at t = {t}: {exc}") from None
-        return linearize(system, max(t, t0), y, yp, p, u(max(t, t0)), list(system.output_signals))
+        if outputs is not None:
+            from .analyses import variable_names
+
+            _check_names(dict.fromkeys(outputs), variable_names(system), "variable")
+        chosen = list(system.output_signals) if outputs is None else list(outputs)
+        return linearize(system, max(t, t0), y, yp, p, u(max(t, t0)), chosen)
 
     def sweep(self, values, criteria=None, *, design: str = "grid", samples: int | None = None,
               seed: int | None = None, workers: int | None = None, scheduler=None, progress=True, **simulate):
@@ -249,6 +257,48 @@ class Model:
         return optimize(self, objective, params, method=method, constraints=constraints, criteria=criteria,
                         seed=seed, options=options, workers=workers, scheduler=scheduler, progress=progress,
                         history=history, plot=plot, **simulate)
+
+    def sensitivities(self, params: list[str], outputs: list[str] | None = None, **simulate):
+        """d(output)/d(parameter) along the trajectory by forward sensitivities (staggered corrector,
+        exact Jacobians and dF/dp; either solver). `simulate` takes the arguments of `simulate`.
+
+        Returns `runtime.analysis.sensitivity.Sensitivities`: `sens["c.v", "r.R"]` is a trajectory,
+        `sens.gradient("c.v")` all of them, `sens.result` the simulation; a criterion's gradient is
+        `mphlang.criteria.parse("max(c.v)").value_and_gradient(sens)`.
+        """
+        from .analyses import variable_names
+        from .runtime.analysis.sensitivity import sensitivities
+
+        names = [params] if isinstance(params, str) else list(params or [])
+        if not names:
+            raise ModelUsageError("give the parameters to differentiate by: params=[\"name\", ...]")
+        check_parameters(self.system, dict.fromkeys(names, 0.0))
+        known = variable_names(self.system)
+        _check_names(dict.fromkeys(outputs or []), known, "variable")
+        sens = sensitivities(self.system, self.settings(**simulate), names)
+        for name in outputs or []:
+            sens.gradient(name)
+        return sens
+
+    def steady_state(self, inputs: dict | None = None, params: dict | None = None, t: float | None = None):
+        """The equilibrium der(x) = 0 for constant inputs: a dict of every variable's value.
+
+        Newton on F(t, y, 0) = 0 from the initial point, then, if that fails, homotopy from
+        the state reached by simulating (`runtime.analysis.frequency.steady_state`).
+        """
+        from .runtime.analysis.frequency import SteadyStateError, steady_state
+
+        system = self.system
+        check_parameters(system, params)
+        _check_names(inputs, system.input_names, "input")
+        for name, value in (inputs or {}).items():
+            if callable(value) or isinstance(value, (tuple, list)):
+                raise ModelUsageError(f"input `{name}`: a steady state needs constant inputs")
+        settings = self.settings(params=params, inputs=inputs)
+        try:
+            return steady_state(system, settings, t)
+        except SteadyStateError as exc:
+            raise ModelUsageError(str(exc)) from None
 
     def check(self):
         """The structural report of `mph check`: a dict (the JSON schema in the README) that prints as text."""

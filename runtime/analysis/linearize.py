@@ -43,6 +43,54 @@ class Linearization:
         values = np.linalg.eigvals(self.A) if self.A.size else np.zeros(0, dtype=complex)
         return values[np.lexsort((values.imag, values.real))]
 
+    def poles(self) -> np.ndarray:
+        """The eigenvalues of A (the poles of every channel)."""
+        return self.eigenvalues
+
+    def zeros(self, input: int = 0, output: int = 0) -> np.ndarray:
+        """Transmission zeros of one channel (scipy.signal)."""
+        from .frequency import zeros
+
+        return zeros(self, input, output)
+
+    def bode(self, omega=None, input: int = 0, output: int = 0, plot: bool = False, file=None):
+        """`frequency.Bode` (omega, magnitude, phase in degrees) of one channel; with `plot` or
+        `file`, also the figure (saved to `file`)."""
+        from .frequency import bode, plot as draw
+
+        if plot or file is not None:
+            draw(self, "bode", file, omega, input, output)
+        return bode(self, omega, input, output)
+
+    def nyquist(self, omega=None, input: int = 0, output: int = 0, plot: bool = False, file=None):
+        """(omega, G(j omega)) of one channel; with `plot` or `file`, the Nyquist plot too."""
+        from .frequency import bode, plot as draw
+
+        if plot or file is not None:
+            draw(self, "nyquist", file, omega, input, output)
+        data = bode(self, omega, input, output)
+        return data.omega, data.response
+
+    def step(self, t=None, input: int = 0, plot: bool = False, file=None):
+        """(t, y): the outputs' response to a unit step of one input (deviations from the point)."""
+        from .frequency import plot as draw, step
+
+        if plot or file is not None:
+            draw(self, "step", file, None, input)
+        return step(self, t, input)
+
+    def to_scipy(self):
+        """A `scipy.signal.StateSpace`."""
+        from .frequency import to_scipy
+
+        return to_scipy(self)
+
+    def to_control(self):
+        """A python-control `StateSpace` with the names (needs python-control)."""
+        from .frequency import to_control
+
+        return to_control(self)
+
     def modes(self) -> list[tuple[complex, float, float]]:
         """(eigenvalue, natural frequency in rad/s, damping ratio) for each eigenvalue."""
         result = []

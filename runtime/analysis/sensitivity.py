@@ -51,7 +51,7 @@ from ..simulate import simulate
 from ..system import DAESystem
 
 CORRECTOR_ITERS = 4  # staggered corrector iterations before the exact matrix is factorized
-CORRECTOR_TOL = 1e-4  # converged when the last correction is this small in the error weights
+CORRECTOR_TOL = 1e-3  # converged when the error left is estimated this small in the error weights
 FD_STEP = 2.0 ** -20  # relative step of the central differences of param_update, start values, outputs
 
 
@@ -78,7 +78,8 @@ class SensitivityProblem:
         self.diff = np.flatnonzero(np.asarray(system.differential, bool))
         self.alg = np.flatnonzero(~np.asarray(system.differential, bool))
         self.matrix = NewtonMatrix(system.jac_y_pattern, system.jac_yp_pattern, self.n)
-        self.scale_p = np.array([max(abs(p[k]), 1e-300) if p[k] != 0 else 1.0 for k in self.columns])
+        self.scale_p = np.array([abs(p[k]) if p[k] != 0 else 1.0 for k in self.columns])
+        self._scatter = None
 
     def _parameter_chain(self, p: np.ndarray) -> np.ndarray:
         """D = dp/dp_free (len(p) x np): the free columns, through `param_update` for bound parameters."""
@@ -96,10 +97,11 @@ class SensitivityProblem:
         return D
 
     def f_p(self, t, y, yp, p, u) -> np.ndarray:
-        """dF/dp_free at a point (n x np)."""
-        jac = self.system.jac_p
-        values = np.asarray(jac.values(t, y, yp, p, u), float)
-        return _product(jac.pattern, values, self.D)
+        """dF/dp_free at a point (n x np): the pattern's values scattered by a matrix built once."""
+        values = np.asarray(self.system.jac_p.values(t, y, yp, p, u), float)
+        if self._scatter is None:
+            self._scatter = _Scatter(self.system.jac_p.pattern, self.D)
+        return self._scatter(values)
 
     def jacobians(self, t, y, yp, p, u) -> NewtonMatrix:
         jy, jyp = self.system.jacobian(t, y, yp, p, u)
@@ -167,6 +169,23 @@ class SensitivityProblem:
 
 
 # ---- linear algebra on dense arrays or sparse matrices --------------------------------------------
+class _Scatter:
+    """values -> (matrix of the values in `pattern`) @ D, for one pattern and one D: the rows are
+    summed by a 0/1 matrix (dense when small), the columns picked from D once."""
+
+    def __init__(self, pattern, D: np.ndarray):
+        nnz = len(pattern.rows)
+        rows = sp.csr_matrix((np.ones(nnz), (pattern.rows, np.arange(nnz))), shape=(pattern.shape[0], nnz))
+        self.rows = rows.toarray() if pattern.shape[0] * nnz <= 250_000 else rows
+        self.picked = D[pattern.cols]
+        self.shape = (pattern.shape[0], D.shape[1])
+
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        if not values.size:
+            return np.zeros(self.shape)
+        return np.asarray(self.rows @ (values[:, None] * self.picked))
+
+
 def _product(pattern, values: np.ndarray, D: np.ndarray) -> np.ndarray:
     """(matrix of `values` in `pattern`) @ D as a dense array, without forming the matrix."""
     out = np.zeros((pattern.shape[0], D.shape[1]))
@@ -238,15 +257,25 @@ class _Carrier:
         flat_S, flat_Sp = self.sens_dense_output(t)
         return flat_S.reshape(self.S.shape), flat_Sp.reshape(self.S.shape)
 
-    def _corrector(self, matrix: NewtonMatrix, solve, S_pred, rhs_fixed, cj: float, weights) -> np.ndarray | None:
+    def _corrector(self, Mc, solve, S_pred, rhs_fixed, weights) -> np.ndarray | None:
         """S with M_c S + rhs_fixed = 0 (M_c = F_y + cj F_y' at the new point) by iterations with the
-        state's LU `solve`; None if they do not converge (the caller factorizes M_c itself)."""
-        Mc = matrix.matrix(cj)
+        state's LU `solve`; None if they do not converge (the caller factorizes M_c itself).
+
+        Converged when the error left, estimated from the contraction rate as in IDA
+        (rate / (1 - rate) * ||delta||), is below CORRECTOR_TOL in the error weights."""
         S = S_pred
-        for _ in range(CORRECTOR_ITERS):
+        first = None
+        for m in range(CORRECTOR_ITERS):
             delta = solve(-(_matmul(Mc, S) + rhs_fixed))
             S = S + delta
-            if wrms_norm(delta, weights) <= CORRECTOR_TOL:
+            norm = wrms_norm(delta, weights)
+            if norm <= CORRECTOR_TOL * 1e-2:
+                return S
+            if m == 0:
+                first = norm
+                continue
+            rate = (norm / first) ** (1.0 / m)
+            if rate < 1 and rate / (1 - rate) * norm <= CORRECTOR_TOL:
                 return S
         return None
 
@@ -294,7 +323,7 @@ class SensitivityBDF(_Carrier, BDF):
         t_new, y, yp = self._pending
         k = self.k
         S_pred = np.add.reduce(self.phi_s[:k + 1], axis=0)
-        Sp_pred = np.tensordot(self.gamma[1:k + 1], self.phi_s[1:k + 1], axes=1)
+        Sp_pred = np.dot(self.gamma[1:k + 1], self.phi_s[1:k + 1].reshape(k, -1)).reshape(S_pred.shape)
         problem, cj = self.problem, self.cj
         try:
             matrix = problem.jacobians(t_new, y, yp, self.p, self.u(t_new))
@@ -306,7 +335,8 @@ class SensitivityBDF(_Carrier, BDF):
         rhs_fixed = _matmul(matrix.matrix(1.0, "yp"), Sp_pred - cj * S_pred) + Fp
         weights = problem.weights(S_pred, self.rtol, self.atol)
         damp = 2.0 / (1.0 + cj / self.cj_factorized) if self.cj_factorized else 1.0
-        S = self._corrector(matrix, lambda b: damp * self.solve_lu(self.LU, b), S_pred, rhs_fixed, cj, weights)
+        S = self._corrector(matrix.matrix(cj), lambda b: damp * self.solve_lu(self.LU, b), S_pred, rhs_fixed,
+                            weights)
         if S is None:
             try:
                 S = matrix.solve(matrix.factor(cj), -rhs_fixed)
