@@ -216,7 +216,7 @@ def optimize(model, objective, params: dict, *, method: str = "de+nm", constrain
                                parallel=pool.kind != "serial")
     if bar is not None:
         bar.close()
-    result.history = _history_table(result.history, names, list(named))
+    result.history = _history_table(result.history, names, [c for c in named if c != OBJECTIVE])
     if history is not None:
         result.history.to_csv(history, index=False)
     if plot is not None:

@@ -103,7 +103,7 @@ class Evaluator:
             finite = values[values < FAILED_VALUE]
             self.scale = float(abs(finite[0])) if finite.size and finite[0] != 0 else 1.0
         for p, r, v in zip(params, records, values):
-            sink.append({"evaluation": len(sink) + 1, "phase": phase, **p, "objective": v, **r})
+            sink.append({"evaluation": len(sink) + 1, "phase": phase, **p, **r, "objective": v})  # v: penalized
         return values / self.scale
 
     def best(self) -> dict:
@@ -164,7 +164,7 @@ def gradient_descent(evaluator: Evaluator, value_and_gradient: Callable, u0: np.
         if evaluator.scale is None:
             evaluator.scale = abs(value) if 0 < value < FAILED_VALUE else 1.0
         evaluator.history.append({"evaluation": len(evaluator.history) + 1, "phase": "lbfgsb", **params,
-                                  "objective": value, **record})
+                                  **record, "objective": value})
         if value >= FAILED_VALUE:
             return FAILED_VALUE / evaluator.scale, np.zeros_like(u)
         return value / evaluator.scale, np.asarray(grad, float) * span / evaluator.scale

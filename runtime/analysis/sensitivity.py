@@ -489,8 +489,8 @@ class SensitivityRun(Run):
         """S after an event at t: refuse reinit and discrete changes; jump by (x'- - x'+) dtau/dp."""
         y_left, yp_left = prev.dense_output()(t) if t != prev.t else (prev.y, prev.yp)
         diff = self.problem.diff
-        scale = prev.scale(y_left)[diff]
-        if np.any(np.abs(y[diff] - y_left[diff]) > 1e-6 * scale):
+        nominal = np.abs(np.asarray(self.system.nominal, float))[diff]
+        if np.any(np.abs(y[diff] - y_left[diff]) > 1e-9 * np.maximum(np.abs(y_left[diff]), nominal) + 1e-12):
             raise SensitivityError(f"error[ER020]: sensitivities at t={t:.10g}: an event changed states "
                                    "(reinit); sensitivities across a reinit are not supported")
         d0, d1 = self.system.discrete
@@ -568,6 +568,8 @@ class Sensitivities:
         self.t = result.t
         self.S, self.Sp = S, Sp
         self.problem, self.u, self.p = problem, u, p
+        self.p_t = None
+        """p at each output time (relations and discrete variables change at events), when known."""
         self._y_index = {name: i for i, name in enumerate(system.names)}
         self._cache: dict[str, np.ndarray] = {}
 
@@ -616,13 +618,10 @@ class Sensitivities:
         system, res = self.system, self.result
         y_rows = np.array([res[name] for name in system.names]) if system.n else np.zeros((0, len(self.t)))
         out = np.zeros((len(self.t), self.n_params))
-        d0, d1 = system.discrete
         for k, t in enumerate(self.t):
             y = y_rows[:, k]
             yp = _derivatives(res, system, k)
-            p = self.p.copy()
-            if d1 > d0:
-                p[d0:d1] = [res[name][k] for name in system.param_names[d0:d1]]
+            p = self.p if self.p_t is None else self.p_t[:, k]  # relations and discrete values at t
             for j in range(self.n_params):
                 h = _fd_step(float(np.max(np.abs(y)))) if y.size else FD_STEP
                 direction = (self.S[k, :, j], self.Sp[k, :, j], self.problem.D[:, j])
@@ -664,7 +663,10 @@ def sensitivities(system: DAESystem, settings, names: list[str], params: dict | 
     else:
         S, Sp = run.S_out[:m], run.Sp_out[:m]
         result.yp = recorder.yp[:, :m]
-    return Sensitivities(system, result, names, S, Sp, problem, input_function(system, settings.inputs), p)
+    sens = Sensitivities(system, result, names, S, Sp, problem, input_function(system, settings.inputs), p)
+    if recorder is not None:
+        sens.p_t = recorder.p[:, :m]
+    return sens
 
 
 def criteria_gradients(system: DAESystem, settings, params: dict, criteria: dict, names: list[str]):
