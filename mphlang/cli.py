@@ -471,6 +471,7 @@ def _cmd_optimize(args) -> int:
     simulate.update({k: v for k, v in (("start", args.start), ("stop", args.stop), ("interval", args.interval),
                                         ("points", args.points), ("solver", args.solver), ("rtol", args.rtol),
                                         ("atol", args.atol)) if v is not None})
+    simulate["fixed"] = simulate.pop("params")
     result = model.optimize(section["objective"], section["parameters"], method=args.method or section.get(
         "method", "de+nm"), constraints=section.get("constraints"), criteria=study.criteria,
         seed=args.seed if args.seed is not None else section.get("seed"), options=options, workers=workers,

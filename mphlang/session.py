@@ -240,7 +240,7 @@ class Model:
 
     def optimize(self, objective, params: dict, *, method: str = "de+nm", constraints=None, criteria=None,
                  seed: int | None = None, options: dict | None = None, workers: int | None = None,
-                 scheduler=None, progress=True, history=None, plot=None, **simulate):
+                 scheduler=None, progress=True, history=None, plot=None, fixed: dict | None = None, **simulate):
         """Minimise `objective` (a criterion text, a name in `criteria`, or a callable f(result))
         over `params` = {name: (lo, hi)}.
 
@@ -250,10 +250,13 @@ class Model:
         [{"criterion": ..., "max": ..., "min": ..., "weight": ...}] penalties; `seed` makes the
         search reproducible; `options`: maxiter, popsize, polish (Nelder-Mead starts), tol, x0.
         Returns an `OptimizationResult` (x, fun, criteria, history as a pandas table); `history`
-        and `plot` name files for the history CSV and the convergence plot.
+        and `plot` name files for the history CSV and the convergence plot. `fixed` gives other
+        parameters' values for every run; `simulate` the arguments of `simulate`.
         """
         from .analyses import optimize
 
+        if fixed:
+            simulate["params"] = dict(fixed)
         return optimize(self, objective, params, method=method, constraints=constraints, criteria=criteria,
                         seed=seed, options=options, workers=workers, scheduler=scheduler, progress=progress,
                         history=history, plot=plot, **simulate)

@@ -286,7 +286,7 @@ def latin_hypercube(bounds: dict[str, tuple[float, float]], samples: int, seed: 
     if samples < 1:
         raise ValueError(f"a Latin hypercube needs at least one sample, got {samples}")
     names = list(bounds)
-    unit = qmc.LatinHypercube(d=len(names), seed=seed).random(samples)
+    unit = qmc.LatinHypercube(d=len(names), rng=seed).random(samples)
     lo = np.array([bounds[n][0] for n in names], float)
     hi = np.array([bounds[n][1] for n in names], float)
     points = lo + unit * (hi - lo)

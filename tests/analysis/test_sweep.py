@@ -82,9 +82,10 @@ def test_bad_requests_are_refused_before_any_run(oscillator, values, criteria, m
 
 
 def test_structural_parameters_are_refused():
-    import mphlang
-    from conftest import ROOT
+    from pathlib import Path
 
-    chain = mphlang.load(ROOT / "models" / "mechanical" / "MassChain.mph")
+    import mphlang
+
+    chain = mphlang.load(Path(__file__).resolve().parents[2] / "models" / "mechanical" / "MassChain.mph")
     with pytest.raises(ModelUsageError, match="`N` is a structural parameter .*the size of `link`"):
         chain.sweep({"N": [2, 3]}, {"end": "final(mass[1].s)"}, workers=1, progress=False)
