@@ -58,8 +58,9 @@ def sensitivity_costs(repeat: int) -> list[dict]:
         model = mphlang.load(ROOT / path)
         for solver in ("bdf", "radau"):
             settings = model.settings(stop=stop, solver=solver, rtol=1e-8, points=501)
-            simulation = best_of(repeat, lambda: run_once(model.system, settings, {}))
-            sensitivity = best_of(repeat, lambda: sensitivities(model.system, settings, params))
+            system = model.system
+            simulation = best_of(repeat, lambda sy=system, s=settings: run_once(sy, s, {}))
+            sensitivity = best_of(repeat, lambda sy=system, s=settings, names=params: sensitivities(sy, s, names))
             rows.append({"model": Path(path).stem, "solver": solver, "parameters": len(params),
                          "simulation_s": simulation, "sensitivity_s": sensitivity,
                          "ratio": sensitivity / simulation})

@@ -102,17 +102,26 @@ def run_record(system: DAESystem, settings: RunSettings, params: dict, criteria:
     return {**values, "status": status, "message": message, "seconds": time.perf_counter() - start}
 
 
-def _run_chunk(payload: bytes, chunk: list[tuple[int, dict]]) -> list[tuple[int, dict]]:
-    """Worker side: the records of a chunk of (index, params) runs."""
+def _run_chunk(payload: bytes | None, chunk: list[tuple[int, dict]]) -> list[tuple[int, dict]]:
+    """Worker side: the records of a chunk of (index, params) runs; `payload` None means the one
+    `_install` put into this process (a process pool sends it once per worker, not per chunk)."""
     compiled, settings, criteria = _unpack(payload)
     system = compiled.system()
     return [(index, run_record(system, settings, params, criteria)) for index, params in chunk]
 
 
-_PAYLOADS: dict[int, tuple] = {}  # per process: the unpickled payload of the running study
+_PAYLOADS: dict = {}  # per process: the unpickled payload of the running study, by its hash
 
 
-def _unpack(payload: bytes) -> tuple:
+def _install(payload: bytes) -> None:
+    """Process-pool initializer: the study's payload, unpickled once in this worker."""
+    _PAYLOADS.clear()
+    _PAYLOADS[None] = pickle.loads(payload)
+
+
+def _unpack(payload: bytes | None) -> tuple:
+    if payload is None:
+        return _PAYLOADS[None]
     key = hash(payload)
     if key not in _PAYLOADS:
         _PAYLOADS.clear()
@@ -223,9 +232,10 @@ class RunPool:
         return self.workers
 
     def _processes(self, chunks):
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=_start_context())
-        pending = {self._pool.submit(_run_chunk, self._payload, chunk) for chunk in chunks}
+        if self._pool is None:  # the payload goes to each worker once, by the initializer
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=_start_context(), initializer=_install,
+                                             initargs=(self._payload,))
+        pending = {self._pool.submit(_run_chunk, None, chunk) for chunk in chunks}
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in finished:

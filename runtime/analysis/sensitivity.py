@@ -46,7 +46,7 @@ from ..bdf import BDF, MAX_ORDER, BdfDenseOutput
 from ..common import DENSE_LIMIT, NewtonMatrix, SingularMatrixError, wrms_norm
 from ..events import EventError
 from ..loop import Run
-from ..radau import A_INV, GAMMA, MU_COMPLEX, P, T, T_INV, Radau, RadauDenseOutput
+from ..radau import A_INV, C as C_NODES, P, T, T_INV, Radau, RadauDenseOutput
 from ..simulate import simulate
 from ..system import DAESystem
 
@@ -269,13 +269,9 @@ class _Carrier:
             delta = solve(-(_matmul(Mc, S) + rhs_fixed))
             S = S + delta
             norm = wrms_norm(delta, weights)
-            if norm <= CORRECTOR_TOL * 1e-2:
-                return S
             if m == 0:
                 first = norm
-                continue
-            rate = (norm / first) ** (1.0 / m)
-            if rate < 1 and rate / (1 - rate) * norm <= CORRECTOR_TOL:
+            if norm <= CORRECTOR_TOL * 1e-2 or (m and _converged(norm, first, m)):
                 return S
         return None
 
@@ -382,7 +378,7 @@ class SensitivityRadau(_Carrier, Radau):
         S_old = self.S
         t_old = self.t
         self.S = S_old + Zs[2]
-        self.Sp = np.tensordot(A_INV[2], Zs, axes=1) / h
+        self.Sp = (A_INV[2] @ Zs.reshape(3, -1)).reshape(S_old.shape) / h
         flat = Zs.reshape(3, -1)
         self.sens_dense_output = RadauDenseOutput(t_old, t_old + h, S_old.reshape(-1), P @ flat)
         super()._accept(h, Z, y_new, err_norm, safety, n_iter, rate)
@@ -398,28 +394,38 @@ class SensitivityRadau(_Carrier, Radau):
             stages.append((_dense_or_sparse(matrix.matrix(0.0)), _dense_or_sparse(matrix.matrix(1.0, "yp")),
                            problem.f_p(ti, yi, ypi, self.p, self.u(ti))))
         weights = problem.weights(self.S, self.rtol, self.atol)
-        Zs = np.tensordot(C_NODES * h, self.Sp, axes=0)  # the tangent as the first guess
-        for _ in range(2 * CORRECTOR_ITERS):
-            R = _stage_residuals(stages, self.S, Zs, h)
-            G = np.tensordot(T_INV, R, axes=1)
+        Zs = np.multiply.outer(C_NODES * h, self.Sp)  # the tangent as the first guess
+        first = None
+        for m in range(2 * CORRECTOR_ITERS):
+            G = _stage_mix(T_INV, _stage_residuals(stages, self.S, Zs, h))
             dW = np.empty_like(G)
             dW[0] = self.solve_lu(self.lu_real, -G[0])
             complex_part = self.solve_lu(self.lu_complex, -(G[1] + 1j * G[2]))
             dW[1], dW[2] = complex_part.real, complex_part.imag
-            dZ = np.tensordot(T, dW, axes=1)
+            dZ = _stage_mix(T, dW)
             Zs = Zs + dZ
-            if wrms_norm(dZ, weights) <= CORRECTOR_TOL:
+            norm = wrms_norm(dZ, weights)
+            if m == 0:
+                first = norm
+            if norm <= CORRECTOR_TOL * 1e-2 or (m and _converged(norm, first, m)):
                 return Zs
         return _collocation_direct(stages, self.S, h)
 
 
-C_NODES = np.array([(4 - np.sqrt(6.0)) / 10, (4 + np.sqrt(6.0)) / 10, 1.0])
-assert abs(GAMMA) > 0 and abs(MU_COMPLEX) > 0  # the transformation of radau.py is what the iteration uses
+def _stage_mix(M: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """sum_j M[i, j] X[j] over the stage axis of X (3 x n x np), as one small matrix product."""
+    return (M @ X.reshape(X.shape[0], -1)).reshape(X.shape)
+
+
+def _converged(norm: float, first: float, m: int) -> bool:
+    """The error left after iteration m, estimated from the contraction rate (IDA's test), is small."""
+    rate = (norm / first) ** (1.0 / m) if first > 0 else 0.0
+    return rate < 1 and rate / (1 - rate) * norm <= CORRECTOR_TOL
 
 
 def _stage_residuals(stages, S: np.ndarray, Zs: np.ndarray, h: float) -> np.ndarray:
     """R_i = F_y^i (S + Zs_i) + F_y'^i (A^-1 Zs)_i / h + F_p^i at the three stages."""
-    Zp = np.tensordot(A_INV, Zs, axes=1) / h
+    Zp = _stage_mix(A_INV, Zs) / h
     return np.stack([_matmul(Jy, S + Zs[i]) + _matmul(Jyp, Zp[i]) + Fp for i, (Jy, Jyp, Fp) in enumerate(stages)])
 
 
