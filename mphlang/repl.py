@@ -173,6 +173,9 @@ class Repl(cmd.Cmd):
             value = float(parts[1])
         except ValueError:
             raise ValueError(f"`{parts[1]}` is not a number") from None
+        from .session import check_parameters
+
+        check_parameters(model.system, {name: value})  # structural and bound parameters are refused here
         self.params[name] = value
         self.say(f"{name} = {value:g}")
 

@@ -93,3 +93,17 @@ def test_a_bad_study_key_is_named(tmp_path, capsys):
     study.write_text(f'model = "{OSCILLATOR}"\n[optimize]\nobjectiv = "x"\n')
     assert main(["optimize", str(study)]) == 2
     assert "unknown key `objectiv`; did you mean `objective`?" in capsys.readouterr().err
+
+
+def test_a_json_study_sweeps_in_process(tmp_path, capsys):
+    import json
+
+    study = tmp_path / "study.json"
+    study.write_text(json.dumps({
+        "model": OSCILLATOR, "simulate": {"stop": 1.0, "points": 101, "rtol": 1e-6},
+        "criteria": {"end": "final(mass.s)"},
+        "sweep": {"parameters": {"springDamper.d": [1.0, 3.0]}, "workers": 1, "output": "out.csv"}}))
+    assert main(["sweep", str(study), "--no-progress"]) == 0
+    table = pd.read_csv(tmp_path / "out.csv")
+    assert list(table["springDamper.d"]) == [1.0, 3.0] and (table["status"] == "success").all()
+    assert "sweep: 2 runs (0 failed)" in capsys.readouterr().out
