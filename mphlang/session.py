@@ -261,13 +261,15 @@ class Model:
                         seed=seed, options=options, workers=workers, scheduler=scheduler, progress=progress,
                         history=history, plot=plot, **simulate)
 
-    def sensitivities(self, params: list[str], outputs: list[str] | None = None, **simulate):
+    def sensitivities(self, params: list[str], outputs: list[str] | None = None, fixed: dict | None = None,
+                      **simulate):
         """d(output)/d(parameter) along the trajectory by forward sensitivities (staggered corrector,
         exact Jacobians and dF/dp; either solver). `simulate` takes the arguments of `simulate`.
 
         Returns `runtime.analysis.sensitivity.Sensitivities`: `sens["c.v", "r.R"]` is a trajectory,
         `sens.gradient("c.v")` all of them, `sens.result` the simulation; a criterion's gradient is
-        `mphlang.criteria.parse("max(c.v)").value_and_gradient(sens)`.
+        `mphlang.criteria.parse("max(c.v)").value_and_gradient(sens)`. `fixed` gives parameter
+        values for the run (the point at which the derivatives are taken).
         """
         from .analyses import variable_names
         from .runtime.analysis.sensitivity import sensitivities
@@ -278,7 +280,7 @@ class Model:
         check_parameters(self.system, dict.fromkeys(names, 0.0))
         known = variable_names(self.system)
         _check_names(dict.fromkeys(outputs or []), known, "variable")
-        sens = sensitivities(self.system, self.settings(**simulate), names)
+        sens = sensitivities(self.system, self.settings(params=fixed, **simulate), names)
         for name in outputs or []:
             sens.gradient(name)
         return sens

@@ -53,7 +53,7 @@ def test_criterion_gradient_from_sensitivities(oscillator):
     import mphlang.criteria as criteria
 
     sens = oscillator.sensitivities(["springDamper.d"], stop=4.0, points=4001, rtol=1e-9, atol=1e-11,
-                                    params={"springDamper.d": 4.0})  # the tail after 4 s: exp(-16)
+                                    fixed={"springDamper.d": 4.0})  # the tail after 4 s: exp(-16)
     value, grad = criteria.parse("integral(mass.s^2)").value_and_gradient(sens)
     w, x0, d = 10.0, 0.1, 4.0
     zeta = d / (2 * w)
