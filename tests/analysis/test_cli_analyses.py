@@ -107,3 +107,18 @@ def test_a_json_study_sweeps_in_process(tmp_path, capsys):
     table = pd.read_csv(tmp_path / "out.csv")
     assert list(table["springDamper.d"]) == [1.0, 3.0] and (table["status"] == "success").all()
     assert "sweep: 2 runs (0 failed)" in capsys.readouterr().out
+
+
+def test_the_readme_study_example_is_a_valid_study(tmp_path):
+    """The study format documented in the README loads: every key it shows is one load_study knows."""
+    import re
+
+    from mphlang.study import load_study, sweep_values
+
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"### Study files.*?```toml\n(.*?)```", text, re.S).group(1)
+    study_file = tmp_path / "study.toml"
+    study_file.write_text(block.replace('"../models/mechanical/DampedOscillator.mph"', repr(OSCILLATOR).replace("'", '"')))
+    study = load_study(study_file)
+    assert study.optimize["objective"] == "ise" and study.optimize["parameters"]["springDamper.d"] == [0.1, 100.0]
+    assert sweep_values("springDamper.d", study.sweep["parameters"]["springDamper.d"])[:3] == [1.0, 2.0, 3.0]
