@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,36 +20,9 @@ from .session import ModelUsageError, check_parameters
 DESIGNS = ("grid", "zip", "lhs")
 
 
-@dataclass(frozen=True)
-class LazyReselect:
-    """The `DAESystem.reselect` callback of a worker: opens the model (from the code cache)
-    only when the run needs a new dummy-derivative choice, which needs the compiler."""
-
-    path: str
-    model: str | None
-    libs: tuple
-
-    def attach(self, system) -> None:
-        state: dict = {}
-
-        def reselect(values):
-            if "switch" not in state:
-                from .compiler.codegen import reselector
-                from .session import load
-
-                model = load(self.path, self.model, list(self.libs))
-                state["switch"] = reselector(lambda: model.structured)
-            return state["switch"](values)
-        system.reselect = reselect if system.state_groups else None
-
-    def __call__(self, system) -> None:
-        self.attach(system)
-
-
 def compiled_source(model) -> CompiledSource:
-    """The model's generated module as workers receive it."""
-    hook = LazyReselect(str(Path(model.path).resolve()), model.model_name, tuple(model.libs))
-    return CompiledSource(model.compiled.source, hook)
+    """The model's generated module as workers receive it (state sets switch in the runtime alone)."""
+    return CompiledSource(model.compiled.source)
 
 
 def model_criteria(model, criteria) -> dict:

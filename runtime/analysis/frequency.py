@@ -175,7 +175,7 @@ def steady_state(system, settings, t: float | None = None) -> dict[str, float]:
     """Every variable's value at the equilibrium der(x) = 0 (module docstring)."""
     from ..initialization import InitializationError, damped_newton, homotopy, initialize
     from ..simulate import input_function, resolve_params
-    from ..stateselect import named_values
+    from .linearize import named_values
 
     from .runs import run_once
 

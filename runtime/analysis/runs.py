@@ -53,9 +53,6 @@ class CompiledSource:
     """The generated module of a model, as workers receive it; `system()` executes it once per process."""
 
     source: str
-    attach: Callable | None = None
-    """Called as attach(system) after loading: restores what the source cannot carry (the
-    callback that recompiles for a new dummy-derivative choice, which needs the compiler)."""
 
     @property
     def digest(self) -> str:
@@ -66,8 +63,6 @@ class CompiledSource:
         key = self.digest
         if key not in _SYSTEMS:
             _SYSTEMS[key] = _execute(self.source, key)
-            if self.attach is not None:
-                self.attach(_SYSTEMS[key])
         return _SYSTEMS[key]
 
 

@@ -26,8 +26,10 @@ from differentiating the initialization problem (F = 0, the initial equations, f
 values y_i = start_i(p)). At events the sensitivities of the states are continuous unless
 the event time depends on p: then s_x+ = s_x- + (x'- - x'+) dtau/dp, with
 dtau/dp = -(g_y s + g_y' s' + g_p) / (dg/dt) for a state event of indicator g, and from the
-schedule for a time event (Hiskens & Pai, IEEE TCAS-I 47, 2000); a `reinit`, a change of a
-discrete variable and a switch of dummy derivatives are refused with a message. After
+schedule for a time event (Hiskens & Pai, IEEE TCAS-I 47, 2000); a `reinit` and a change of a
+discrete variable are refused with a message. A switch of a state set's dummies
+(`runtime.stateselect`) changes only which rows tie y[der(w)] to y'[w]: s keeps its history
+and (1) is read from the new system. After
 every restart and at every output time, s of the algebraic variables and s' are solved from
 (1) with s of the states held.
 
@@ -80,6 +82,19 @@ class SensitivityProblem:
         self.matrix = NewtonMatrix(system.jac_y_pattern, system.jac_yp_pattern, self.n)
         self.scale_p = np.array([abs(p[k]) if p[k] != 0 else 1.0 for k in self.columns])
         self._scatter = None
+
+    def for_system(self, system: DAESystem) -> SensitivityProblem:
+        """The same problem on `system`, another choice of a state set's dummies (same y, same
+        patterns, other rows linking y[der(w)] = y'[w] and other differential components)."""
+        if system is self.system:
+            return self
+        problem = object.__new__(SensitivityProblem)
+        problem.__dict__.update(self.__dict__)
+        problem.system = system
+        problem.diff = np.flatnonzero(np.asarray(system.differential, bool))
+        problem.alg = np.flatnonzero(~np.asarray(system.differential, bool))
+        problem.matrix = NewtonMatrix(system.jac_y_pattern, system.jac_yp_pattern, self.n)
+        return problem
 
     def _parameter_chain(self, p: np.ndarray) -> np.ndarray:
         """D = dp/dp_free (len(p) x np): the free columns, through `param_update` for bound parameters."""
@@ -256,6 +271,12 @@ class _Carrier:
             return self.S, self.Sp
         flat_S, flat_Sp = self.sens_dense_output(t)
         return flat_S.reshape(self.S.shape), flat_Sp.reshape(self.S.shape)
+
+    def change_system(self, system: DAESystem) -> None:
+        """A state set's new choice (`runtime.stateselect`): s = dy/dp are the same quantities
+        under every choice, so their history stays valid; (1) is read from the new system."""
+        super().change_system(system)
+        self.problem = self.problem.for_system(system)
 
     def _corrector(self, Mc, solve, S_pred, rhs_fixed, weights) -> np.ndarray | None:
         """S with M_c S + rhs_fixed = 0 (M_c = F_y + cj F_y' at the new point) by iterations with the
@@ -466,9 +487,7 @@ class SensitivityRun(Run):
             return "failed", str(exc)
 
     def _make_solver(self, system, t, y, yp, t_bound, p):
-        if system is not self.problem.system:
-            raise SensitivityError(f"error[ER020]: sensitivities at t={t:.10g}: the dummy derivatives were "
-                                   "switched (dynamic state selection); sensitivities cannot follow that")
+        self.problem = self.problem.for_system(system)  # after a switch of a state set's choice
         if self.previous is None:
             S, Sp = self.start
         else:
@@ -533,8 +552,8 @@ class SensitivityRun(Run):
         for k in range(start, rec.count):
             t = rec.grid[k]
             S, _ = solver.sensitivities_at(t)
-            self.S_out[k], self.Sp_out[k] = self.problem.consistent(t, rec.y[:, k], rec.yp[:, k], rec.p[:, k],
-                                                                    self.u(t), S)
+            self.S_out[k], self.Sp_out[k] = solver.problem.consistent(t, rec.y[:, k], rec.yp[:, k], rec.p[:, k],
+                                                                      self.u(t), S)
 
 
 def _state_event_tau(system, prev, t, y, yp, S, Sp, p, u, problem, k) -> np.ndarray:
