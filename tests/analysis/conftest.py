@@ -30,3 +30,8 @@ def motor():
 @pytest.fixture(scope="session")
 def rlc_filter():
     return mphlang.load(HERE / "models" / "RLCFilter.mph")
+
+
+@pytest.fixture(scope="session")
+def pendulum():
+    return mphlang.load(ROOT / "models" / "mechanical" / "CartesianPendulum.mph")

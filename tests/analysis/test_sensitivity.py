@@ -17,10 +17,10 @@ TOL = 1e-5
 RUN = {"points": 201, "rtol": 1e-10, "atol": 1e-12}
 
 
-def _check_against_differences(model, params, outputs, stop, solver):
+def _check_against_differences(model, params, outputs, stop, solver, fd_solver=None):
     sens = model.sensitivities(params, outputs, stop=stop, solver=solver, **RUN)
     assert sens.status == "success", sens.result.message
-    settings = model.settings(stop=stop, solver=solver, **RUN)
+    settings = model.settings(stop=stop, solver=fd_solver or solver, **RUN)
     values = dict(zip(model.system.param_names, model.system.p))
     for name in params:
         h = 1e-4 * abs(values[name])
@@ -30,6 +30,7 @@ def _check_against_differences(model, params, outputs, stop, solver):
             fd = (plus[output] - minus[output]) / (2 * h)
             error = np.max(np.abs(sens[output, name] - fd)) / np.max(np.abs(fd))
             assert error < TOL, f"d({output})/d({name}) with {solver}: relative error {error:.2e}"
+    return sens
 
 
 @pytest.mark.parametrize("solver", ["bdf", pytest.param("radau", marks=pytest.mark.slow)])
@@ -46,6 +47,16 @@ def test_dc_motor_across_time_events(motor):
     """Two time events (reference step at 0.1 s, load at 1 s); the reference's startTime moves one."""
     _check_against_differences(motor, ["controller.k", "rotor.J", "speedReference.startTime"],
                                ["rotor.w", "armatureInductance.i", "controller.y"], 1.5, "bdf")
+
+
+@pytest.mark.parametrize("solver", ["bdf", pytest.param("radau", marks=pytest.mark.slow)])
+def test_cartesian_pendulum_across_a_switch_of_its_state_set(pendulum, solver):
+    """Index 3: the state set {x, y} switches its dummy once before 0.8 s; s = dy/dp keeps its history.
+
+    The differences come from Radau runs: BDF's own runs at rtol 1e-10 differ by about 1e-5
+    relative after the division by 2h (the sensitivities of both solvers agree to 1e-8)."""
+    sens = _check_against_differences(pendulum, ["L"], ["x", "y", "lambda"], 0.8, solver, fd_solver="radau")
+    assert sens.result.stats["state_switches"] >= 1
 
 
 def test_criterion_gradient_from_sensitivities(oscillator):
