@@ -1,4 +1,4 @@
-"""mph sweep, mph optimize, mph linearize --bode: one subprocess smoke test each; bad input in-process."""
+"""mph sweep and mph optimize: one subprocess smoke test each; mph linearize --bode and bad input in-process."""
 
 from __future__ import annotations
 
@@ -63,11 +63,11 @@ plot = "convergence.png"
     assert (tmp_path / "history.csv").is_file() and (tmp_path / "convergence.png").stat().st_size > 1000
 
 
-def test_mph_linearize_bode(tmp_path):
-    out = tmp_path / "bode.png"
-    proc = _mph("linearize", str(HERE / "models" / "RLCFilter.mph"), "--bode", str(out))
+def test_mph_linearize_bode(mph, tmp_path):
+    """In-process (`mph linearize` has its subprocess test in tests/e2e/test_cli.py)."""
+    proc = mph("linearize", HERE / "models" / "RLCFilter.mph", "--bode", "bode.png")
     assert proc.returncode == 0, proc.stderr
-    assert "bode plot written" in proc.stdout and out.stat().st_size > 1000
+    assert "bode plot written" in proc.stdout and (tmp_path / "bode.png").stat().st_size > 1000
 
 
 @pytest.mark.parametrize("args, message", [

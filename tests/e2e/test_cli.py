@@ -155,7 +155,7 @@ def test_second_run_uses_the_cache(mph, tmp_path, monkeypatch):
     assert compile_seconds < 0.5
 
 
-COMMANDS = ["check", "flatten", "simulate", "plot", "linearize", "compile", "repl"]
+COMMANDS = ["check", "flatten", "simulate", "plot", "linearize", "compile", "sweep", "optimize", "repl"]
 
 
 @pytest.mark.parametrize("command", COMMANDS)
