@@ -89,3 +89,22 @@ def test_structural_parameters_are_refused():
     chain = mphlang.load(Path(__file__).resolve().parents[2] / "models" / "mechanical" / "MassChain.mph")
     with pytest.raises(ModelUsageError, match="`N` is a structural parameter .*the size of `link`"):
         chain.sweep({"N": [2, 3]}, {"end": "final(mass[1].s)"}, workers=1, progress=False)
+
+
+def test_a_sweep_compiles_once(tmp_path, monkeypatch):
+    """On an empty code cache the code generator runs once for a serial and a parallel sweep."""
+    from pathlib import Path
+
+    import mphlang
+    import mphlang.session as session
+
+    monkeypatch.setenv("MPH_CACHE_DIR", str(tmp_path))
+    calls = []
+    real = session.generate
+    monkeypatch.setattr(session, "generate", lambda *a, **k: calls.append(1) or real(*a, **k))
+    model = mphlang.load(Path(__file__).resolve().parents[2] / "models" / "mechanical" / "DampedOscillator.mph")
+    values = {"springDamper.d": [2.0, 5.0, 8.0, 11.0]}
+    serial = model.sweep(values, CRITERIA, workers=1, progress=False, **RUN)
+    parallel = model.sweep(values, CRITERIA, workers=2, progress=False, **RUN)
+    assert len(calls) == 1
+    pd.testing.assert_frame_equal(parallel[["ise", "peak"]], serial[["ise", "peak"]])
