@@ -88,7 +88,7 @@ def test_json_round_trip_keeps_the_tables_and_the_computed_system(ir):
     # after one round trip the IR is a fixed point
     assert solveir.from_json(back.to_json()) == back
     for name in ("unknowns", "derivatives", "parameters", "discrete", "inputs", "blocks", "state_sets",
-                 "output_signals", "experiment"):
+                 "output_signals", "experiment", "structural"):
         assert [*_plain(getattr(back, name))] == [*_plain(getattr(ir, name))], name
     original, rebuilt = (load_source(print_python(x), x.model)["make_system"]() for x in (ir, back))
     rng = np.random.default_rng(4)
@@ -103,6 +103,26 @@ def test_json_round_trip_keeps_the_tables_and_the_computed_system(ir):
     np.testing.assert_allclose(rebuilt.outputs(0.3, y, yp, p, u), original.outputs(0.3, y, yp, p, u),
                                rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(rebuilt.y0, original.y0, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(rebuilt.jac_p.values(0.3, y, yp, p, u), original.jac_p.values(0.3, y, yp, p, u),
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_parameter_jacobian_equals_differences_of_the_residual(ir):
+    """dF/dp printed from the IR's `parameter_jacobian` against central differences of F in p
+    (step 1e-6 relative: F is smooth in p near the start point, so the difference is good to ~1e-8)."""
+    system = load_source(print_python(ir), ir.model)["make_system"]()
+    y, yp = system.y0.copy(), np.full(system.n, 0.01)
+    p, u = system.p.copy(), np.zeros(len(system.input_names))
+    exact = system.jac_p.pattern.matrix(np.asarray(system.jac_p.values(0.3, y, yp, p, u), float)).toarray()
+    assert exact.shape == (system.n, len(p))
+    for k in range(len(ir.parameters)):
+        h = 1e-6 * (abs(p[k]) or 1.0)
+        plus, minus = p.copy(), p.copy()
+        plus[k] += h
+        minus[k] -= h
+        fd = (system.residual(0.3, y, yp, plus, u) - system.residual(0.3, y, yp, minus, u)) / (2 * h)
+        scale = max(1.0, np.max(np.abs(fd)))
+        assert np.max(np.abs(exact[:, k] - fd)) <= 1e-6 * scale, ir.parameters[k].name
 
 
 def _plain(values):
