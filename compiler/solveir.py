@@ -8,8 +8,10 @@ back end prints, and nothing a back end must decide. It holds
   bindings), discrete variables, held relations (the relation memory) and
   external inputs;
 - the residual rows F(t, y, y', p, u) = 0 and their exact sparse Jacobians
-  dF/dy, dF/dy' (symbolic derivatives, fixed patterns), the same for the
-  initialization's extra equations and for the homotopy start system;
+  dF/dy, dF/dy' and dF/dp (symbolic derivatives, fixed patterns; dF/dp for
+  forward sensitivities), the same for the initialization's extra equations
+  and (dF/dy, dF/dy') for the homotopy start system; the structural
+  parameters, whose values the model was built with;
 - ordered blocks along the BLT: explicit assignments (the algebraic
   unknowns solved in closed form, computed as outputs), linear blocks,
   torn nonlinear blocks (tearing unknowns, residual equations, inner causal
