@@ -737,6 +737,8 @@ def _pretty(ir: SolveIR) -> str:
              f"p: {len(ir.parameters)} parameters, {len(ir.discrete)} discrete, {len(ir.relations)} held relations; "
              f"u: {len(ir.inputs)} inputs",
              f"F: {len(ir.equations)} rows, {len(ir.jacobian.y_rows)} + {len(ir.jacobian.yp_rows)} Jacobian entries",
+             f"dF/dp: {len(ir.parameter_jacobian.rows) if ir.parameter_jacobian else 0} entries; structural "
+             f"parameters: {', '.join(name for name, _ in ir.structural) or 'none'}",
              f"assignments (closed form): {len(ir.assignments)}",
              f"blocks: {len(ir.blocks)}"]
     for number, block in enumerate(ir.blocks):
