@@ -80,10 +80,7 @@ def _count_compiles():
         counter["generate"] += 1
         return original(*args, **kwargs)
 
-    codegen.generate = counting
-    import mphlang.session as session
-
-    session.generate = counting
+    codegen.generate = counting  # the session imports it from the module when it compiles
     return counter
 
 

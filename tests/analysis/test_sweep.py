@@ -96,12 +96,12 @@ def test_a_sweep_compiles_once(tmp_path, monkeypatch):
     from pathlib import Path
 
     import mphlang
-    import mphlang.session as session
+    from mphlang.compiler import codegen
 
     monkeypatch.setenv("MPH_CACHE_DIR", str(tmp_path))
     calls = []
-    real = session.generate
-    monkeypatch.setattr(session, "generate", lambda *a, **k: calls.append(1) or real(*a, **k))
+    real = codegen.generate
+    monkeypatch.setattr(codegen, "generate", lambda *a, **k: calls.append(1) or real(*a, **k))
     model = mphlang.load(Path(__file__).resolve().parents[2] / "models" / "mechanical" / "DampedOscillator.mph")
     values = {"springDamper.d": [2.0, 5.0, 8.0, 11.0]}
     serial = model.sweep(values, CRITERIA, workers=1, progress=False, **RUN)
