@@ -169,6 +169,8 @@ def test_example_models_have_experiment_and_comment():
     for path in sorted(MODELS.rglob("*.mph")):
         assert path.read_text().startswith("//"), f"{path.name}: no leading comment saying what it shows"
         (model,) = _module(path).classes
+        if model.restriction == "package":
+            continue  # the parts of the models beside it (models/vehicle/Car.mph)
         annotation = model.body.annotation
         assert annotation is not None, path.name
         (experiment,) = [a for a in annotation.arguments if a.name == ("experiment",)]
