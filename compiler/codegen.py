@@ -36,7 +36,7 @@ from ..lang.diagnostics import error
 from . import symbolic
 from . import symengine_api as api
 from .flat import Variability
-from .parameters import dependency_order, evaluate, parameter_values
+from .parameters import dependency_order, evaluate, numeric_parameters, parameter_values
 from .eventcode import event_source
 from .events import plan_events, relation_descriptions
 from .pycode import PRELUDE, Printer, UnsupportedExpression
@@ -87,7 +87,7 @@ class _Plan:
 def _plan(structured: StructuredDAE) -> _Plan:
     flat = structured.flat
     layout = structured.layout
-    params = dependency_order(flat.parameters())
+    params = dependency_order(numeric_parameters(flat))
     params += [v for v in structured.variables.values() if v.variability == Variability.DISCRETE
                and v.name not in structured.aliases]
     inputs = flat.inputs()

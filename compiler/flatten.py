@@ -45,6 +45,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF103 | an index out of range |
 | EF104 | a connector or component used where a value is expected |
 | EF105 | a wrong call of a user function |
+| EF106 | array sizes that do not match (operands, constructor elements, an implicit `for` range) |
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ from ..lang import ast
 from ..lang.memory import gc_paused
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
-from . import symbolic
+from . import arrays, astutil, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
@@ -345,6 +346,8 @@ class Flattener:
                 return out
             if not target.cls.is_builtin:
                 raise StructuralError("EF104", f"`{target.path}` is a {target.kind}, not a value", ref.span)
+            if target.cls.name == "String":  # known while flattening (SPEC 1.2: parameters only)
+                return self.builder.leaf_value(target, ref, "a String")
             return symbolic.var(target.path)
         if isinstance(target, np.ndarray):
             return symbolic._elementwise(lambda t: self._value(t, ref), target)
@@ -400,15 +403,37 @@ class Flattener:
                 return
             index = indices[0]
             if index.range is None:
-                raise StructuralError("EF007", f"`for {index.name}` needs an explicit range", index.span)
-            values = self.tree.evaluate(index.range, current.path, current.lexical, current.loop,
-                                        f"the range of `for {index.name}`")
+                values = self._implicit_range(index, eq.body, current)
+            else:
+                values = self.tree.evaluate(index.range, current.path, current.lexical, current.loop,
+                                            f"the range of `for {index.name}`")
             if not isinstance(values, np.ndarray):
                 values = np.array([values], dtype=object)
             for value in values.flat:
                 unroll(indices[1:], current.with_index(index.name, value))
 
         unroll(list(eq.indices), scope)
+
+    def _implicit_range(self, index: ast.ForIndex, body, scope: _Scope) -> np.ndarray:
+        """`for i loop` ranges over the dimension `i` subscripts in the body (MLS 11.2.2.2); every
+        such dimension must have the same size."""
+        sizes = {}
+        for ref, dimension in astutil.index_uses(body, index.name):
+            try:
+                value = self.convert(ref, scope)
+            except (StructuralError, symbolic.SymbolicError):
+                continue  # it needs other iterators: the other uses decide
+            if isinstance(value, np.ndarray) and value.ndim > dimension:
+                sizes.setdefault(value.shape[dimension], ref)
+        if not sizes:
+            raise StructuralError("EF007", f"`for {index.name}` has no range and `{index.name}` indexes no array "
+                                  "to take one from", index.span)
+        if len(sizes) > 1:
+            listing = ", ".join(f"`{ref.dotted}` ({size})" for size, ref in sizes.items())
+            raise StructuralError("EF106", f"the implicit range of `for {index.name}` is ambiguous: it indexes "
+                                  f"dimensions of different sizes: {listing}", index.span)
+        self._structural_use = True
+        return symbolic.range_values(1, 1, next(iter(sizes)), index.span)
 
     def _static_condition(self, condition: ast.Expr, scope: _Scope):
         """se.true/se.false when the condition is known while flattening, else None."""
@@ -717,7 +742,8 @@ def _pairs(lhs, rhs, span: Span | None) -> list[tuple[object, object]]:
     if not left_array and not right_array:
         return [(lhs, rhs)]
     if left_array and right_array and lhs.shape != rhs.shape:
-        raise StructuralError("EF008", f"the sides of the equation have shapes {lhs.shape} and {rhs.shape}", span)
+        raise StructuralError("EF008", f"the left side of the equation is {arrays.shape_text(lhs)}, the right "
+                              f"side {arrays.shape_text(rhs)}", span)
     if not (left_array and right_array):
         raise StructuralError("EF008", "an array equated to a scalar", span)
     return list(zip(lhs.flat, rhs.flat))

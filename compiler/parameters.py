@@ -42,14 +42,20 @@ def _symbols(expr) -> set:
 def parameter_values(flat: FlatModel) -> dict[se.Symbol, float]:
     """Every parameter and constant at its default, by symbol (NaN for a parameter without value)."""
     values: dict[se.Symbol, float] = {}
-    for p in dependency_order(flat.parameters()):
+    for p in dependency_order(numeric_parameters(flat)):
         values[symbolic.var(p.name)] = evaluate(p.binding, values, default=float("nan"))
     return values
 
 
+def numeric_parameters(flat: FlatModel) -> list[FlatVariable]:
+    """Parameters and constants with a numeric value: every one but the `String`s, which are
+    known while flattening and substituted there (they have no place in the p vector)."""
+    return [p for p in flat.parameters() if p.type_name != "String"]
+
+
 def evaluate(expr, values: dict, default: float = 0.0) -> float:
-    """`expr` as a float with `values` substituted; `default` for None."""
-    if expr is None:
+    """`expr` as a float with `values` substituted; `default` for None (and for a string)."""
+    if expr is None or isinstance(expr, str):
         return default
     if isinstance(expr, (int, float, bool)):
         return float(expr)

@@ -20,6 +20,7 @@ Conventions every stage relies on:
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Callable, Iterable
 
 import symengine as se
@@ -256,6 +257,7 @@ def _rewrite(function, held):
 import numpy as np  # noqa: E402
 
 from ..lang import ast  # noqa: E402
+from . import arrays, astutil  # noqa: E402
 
 
 class SymbolicError(Exception):
@@ -283,11 +285,14 @@ class Converter:
         self.structural = structural
 
     def convert(self, expr: ast.Expr):
-        """The value of `expr`."""
+        """The value of `expr`; a size mismatch is an EF106 located at the innermost operation."""
         handler = _HANDLERS.get(type(expr))
         if handler is None:
             raise SymbolicError("unsupported expression", expr.span)
-        return handler(self, expr)
+        try:
+            return handler(self, expr)
+        except arrays.ArraySizeError as err:
+            raise SymbolicError(str(err), expr.span, "EF106") from None
 
 
 def to_symbolic(expr: ast.Expr, resolve: Resolve, *, call=None, is_constant=None, end=None, structural=None):
@@ -393,13 +398,19 @@ _RELATIONS = {
 def _binary(conv: Converter, node: ast.BinaryOp):
     left, right = conv.convert(node.left), conv.convert(node.right)
     op = node.op
+    if isinstance(left, str) or isinstance(right, str):
+        return _string_operation(op, left, right, node.span)
     if op in ("and", "or"):
         combine = se.And if op == "and" else se.Or
+        arrays.check_same_shape(op, left, right, scalar_ok=False)
         return _lift(lambda a, b: combine(as_condition(a), as_condition(b)), left, right)
     if op in _RELATIONS:
         relation = _RELATIONS[op]
+        arrays.check_same_shape(op, left, right, scalar_ok=True)
         return _lift(lambda a, b: relation(as_number(a), as_number(b)), left, right)
     left, right = as_number(left), as_number(right)
+    if op in ("+", "-", ".+", ".-", ".*", "./", ".^"):
+        arrays.check_same_shape(op.lstrip("."), left, right, scalar_ok=op.startswith("."))
     if op in ("+", ".+"):
         return left + right
     if op in ("-", ".-"):
@@ -407,12 +418,29 @@ def _binary(conv: Converter, node: ast.BinaryOp):
     if op == ".*":
         return left * right
     if op in ("/", "./"):
+        if op == "/":
+            arrays.divide_check(left, right)
         return _divide(left, right, node.span)
     if op == "*":
-        return _multiply(left, right)
+        return arrays.multiply(left, right)
     if op in ("^", ".^"):
         return _power(left, right, elementwise=op == ".^", span=node.span)
     raise SymbolicError(f"unsupported operator `{op}`", node.span)
+
+
+_STRING_RELATIONS = {"==": str.__eq__, "<>": str.__ne__, "<": str.__lt__, "<=": str.__le__, ">": str.__gt__,
+                     ">=": str.__ge__}
+
+
+def _string_operation(op: str, left, right, span):
+    """`+` joins two Strings (MLS 3.4); no other arithmetic takes a String."""
+    both = isinstance(left, str) and isinstance(right, str)
+    if op == "+" and both:
+        return left + right
+    if op in _STRING_RELATIONS and both:
+        return se.true if _STRING_RELATIONS[op](left, right) else se.false
+    raise SymbolicError(f"`{op}` of a String and {'a String' if isinstance(right, str) else 'a number'}: "
+                        "use String(x) to turn a number into text", span)
 
 
 def _lift(fn, left, right):
@@ -425,14 +453,6 @@ def _divide(left, right, span):
     if isinstance(right, se.Basic) and right.is_zero:
         raise SymbolicError("division by zero", span)
     return left / right
-
-
-def _multiply(left, right):
-    """Modelica `*`: scalar product, vector dot, matrix-vector and matrix-matrix products."""
-    if isinstance(left, np.ndarray) and isinstance(right, np.ndarray):
-        product = np.dot(left, right)
-        return product
-    return left * right
 
 
 def _power(left, right, elementwise: bool, span):
@@ -491,33 +511,75 @@ def _at(value, index):
 
 
 def _array(conv: Converter, node: ast.ArrayConstructor):
-    elements = [conv.convert(e) for e in node.elements]
-    out = np.empty(len(elements), dtype=object) if not any(
-        isinstance(e, np.ndarray) for e in elements) else None
-    if out is not None:
-        for i, e in enumerate(elements):
-            out[i] = e
-        return out
-    return np.stack([np.asarray(e, dtype=object) for e in elements])
+    return arrays.stack([conv.convert(e) for e in node.elements])
 
 
 def _matrix(conv: Converter, node: ast.Matrix):
-    """`[a, b; c, d]`: each row concatenated along columns, then the rows along rows (Modelica §10.4.1)."""
-    rows = []
-    for row in node.rows:
-        blocks = [_as_2d(conv.convert(e)) for e in row]
-        rows.append(np.concatenate(blocks, axis=1))
-    return np.concatenate(rows, axis=0)
+    """`[a, b; c, d]`: each row concatenated along columns, then the rows along rows (Modelica §10.4.2)."""
+    return arrays.matrix_rows([[conv.convert(e) for e in row] for row in node.rows])
 
 
-def _as_2d(value):
-    if isinstance(value, np.ndarray):
-        if value.ndim == 1:
-            return value.reshape(-1, 1)
-        return value
-    out = np.empty((1, 1), dtype=object)
-    out[0, 0] = value
-    return out
+def _comprehension(conv: Converter, node: ast.Comprehension):
+    """`{e for i in u, j in v}` is `{{e for i in u} for j in v}` (MLS 10.4.1.1): the last iterator
+    is the outermost dimension. Each iterator value is substituted into the rest as a literal."""
+    return arrays.stack(_iterated(conv, node))
+
+
+def _iterated(conv: Converter, node: ast.Comprehension) -> list:
+    """The values of the comprehension's body over its outermost iterator (inner ones nested)."""
+    *inner, outer = node.indices
+    elements = []
+    for value in iterator_values(conv, outer, node.value):
+        literal = astutil.literal(value, outer.span)
+        body = astutil.substitute(node.value, outer.name, literal)
+        if inner:
+            rest = tuple(replace(i, range=astutil.substitute(i.range, outer.name, literal))
+                         if i.range is not None else i for i in inner)
+            elements.append(_comprehension(conv, ast.Comprehension(body, rest, span=node.span)))
+        else:
+            elements.append(conv.convert(body))
+    return elements
+
+
+def iterator_values(conv: Converter, index: ast.ForIndex, body) -> list:
+    """The values an iterator takes: its range converted (parameters evaluated when it must be
+    known), or the range deduced from the subscripts it indexes (`{x[i] for i}`)."""
+    if index.range is None:
+        return list(range_values(1, 1, _implicit_size(conv, index, body), index.span))
+    try:
+        values = conv.convert(index.range)
+    except SymbolicError:
+        if conv.structural is None:
+            raise
+        values = conv.structural(index.range)
+    return list(values.flat) if isinstance(values, np.ndarray) else [values]
+
+
+def _implicit_size(conv: Converter, index: ast.ForIndex, body) -> int:
+    """The size of the dimensions `index` subscripts in `body`; all of them must agree (MLS 10.4.1.1)."""
+    sizes = set()
+    for ref, dimension in astutil.index_uses(body, index.name):
+        value = conv.convert(ref)
+        if not isinstance(value, np.ndarray) or value.ndim <= dimension:
+            raise SymbolicError(f"`{ref.dotted}` has no dimension {dimension + 1} to take the range of "
+                                f"`{index.name}` from", ref.span)
+        sizes.add(value.shape[dimension])
+    if not sizes:
+        raise SymbolicError(f"the iterator `{index.name}` has no range (`in ...`) and indexes no array "
+                            "to take one from", index.span)
+    if len(sizes) > 1:
+        raise SymbolicError(f"the implicit range of `{index.name}` is ambiguous: it indexes dimensions of "
+                            f"sizes {', '.join(map(str, sorted(sizes)))}", index.span, "EF106")
+    return sizes.pop()
+
+
+def _output_tuple(conv: Converter, node: ast.OutputTuple):
+    raise SymbolicError("an output list `(a, b)` may only stand on the left of `= f(...)` or `:= f(...)`",
+                        node.span)
+
+
+def _bound(conv: Converter, node: astutil.Bound):
+    return node.value
 
 
 def _range(conv: Converter, node: ast.Range):
@@ -564,7 +626,7 @@ BUILTIN_NAMES = frozenset(
     set(_MATH_1) | set(_OPAQUE) | {
         "der", "pre", "min", "max", "mod", "rem", "div", "atan2", "sum", "product", "size",
         "ndims", "ones", "zeros", "fill", "identity", "transpose", "cross", "linspace",
-        "scalar", "vector",
+        "scalar", "vector", "cat", "diagonal", "outerProduct", "skew", "symmetric", "array",
     })
 """Every function name `to_symbolic` knows itself (SPEC §1.4)."""
 
@@ -576,6 +638,9 @@ def _call(conv: Converter, node: ast.Call):
             raise SymbolicError(f"unknown function `{name}`", node.span, "EN002")
         named = {n.name: conv.convert(n.value) for n in node.named_args}
         return conv.call(node, [conv.convert(a) for a in node.args], named)
+    if name in _REDUCTIONS and len(node.args) == 1 and isinstance(node.args[0], ast.Comprehension) \
+            and node.args[0].bare:
+        return arrays.reduce_elements(name, _iterated(conv, node.args[0]))
     if name == "der":
         return _der(conv, node)
     if name == "homotopy":
@@ -593,10 +658,14 @@ def _call(conv: Converter, node: ast.Call):
     if conv.structural is not None and name in _SIZE_ARGUMENTS:
         first = _SIZE_ARGUMENTS[name]
         args = args[:first] + [conv.structural(a) for a in node.args[first:]]
+    elif conv.structural is not None and name == "cat" and args:
+        args = [conv.structural(node.args[0])] + args[1:]
     return _ARRAY_AND_BINARY[name](node, args)
 
 
 _SIZE_ARGUMENTS = {"fill": 1, "ones": 0, "zeros": 0, "identity": 0, "linspace": 2, "size": 1}
+_REDUCTIONS = ("sum", "product", "min", "max")
+"""Built-ins that take an iterator argument, `sum(e for i in r)` (MLS 10.3.4.1)."""
 """Built-ins whose arguments from this position on are sizes, known while flattening."""
 
 
@@ -680,7 +749,7 @@ def _binary_math(fn):
 def _min_max(fn):
     def apply(node, args):
         if len(args) == 1 and isinstance(args[0], np.ndarray):
-            return fn(*list(args[0].flat))
+            return arrays.reduce_elements(node.func.dotted, list(args[0].flat))
         _arity(node, args, 2)
         return _lift(lambda a, b: fn(as_number(a), as_number(b)), args[0], args[1])
     return apply
@@ -744,15 +813,6 @@ def _identity(node, args):
     return out
 
 
-def _cross(node, args):
-    a, b = _array_arg(node, args, 0), _array_arg(node, args, 1)
-    out = np.empty(3, dtype=object)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
 def _linspace(node, args):
     n = _int_arg(node, args[2])
     out = np.empty(n, dtype=object)
@@ -781,15 +841,32 @@ _ARRAY_AND_BINARY = {
     "ones": lambda node, args: _filled(tuple(_int_arg(node, a) for a in args), se.Integer(1)),
     "zeros": lambda node, args: _filled(tuple(_int_arg(node, a) for a in args), se.Integer(0)),
     "fill": _fill, "identity": _identity,
-    "transpose": lambda node, args: _array_arg(node, args).T.copy(),
-    "cross": _cross, "linspace": _linspace, "scalar": _scalar, "vector": _vector,
+    "transpose": lambda node, args: arrays.transpose(_one(node, args)),
+    "cross": lambda node, args: arrays.cross(*_exactly(node, args, 2)),
+    "linspace": _linspace, "scalar": _scalar, "vector": _vector,
+    "cat": lambda node, args: arrays.cat(_int_arg(node, args[0]) if args else 0, args[1:]),
+    "diagonal": lambda node, args: arrays.diagonal(_one(node, args)),
+    "outerProduct": lambda node, args: arrays.outer_product(*_exactly(node, args, 2)),
+    "skew": lambda node, args: arrays.skew(_one(node, args)),
+    "symmetric": lambda node, args: arrays.symmetric(_one(node, args)),
+    "array": lambda node, args: arrays.stack(args),
 }
+
+
+def _exactly(node, args, count: int) -> list:
+    _arity(node, args, count)
+    return args
+
+
+def _one(node, args):
+    return _exactly(node, args, 1)[0]
 
 
 _HANDLERS = {
     ast.Number: _number, ast.String: _string, ast.Boolean: _boolean, ast.End: _end,
     ast.ComponentRef: _ref, ast.UnaryOp: _unary, ast.BinaryOp: _binary, ast.IfExpr: _if_expr,
     ast.Call: _call, ast.ArrayConstructor: _array, ast.Matrix: _matrix, ast.Range: _range,
+    ast.Comprehension: _comprehension, ast.OutputTuple: _output_tuple, astutil.Bound: _bound,
 }
 
 

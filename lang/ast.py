@@ -153,9 +153,26 @@ class Range(Node):
     step: "Expr | None" = None
 
 
+@dataclass(frozen=True)
+class Comprehension(Node):
+    """`{value for i in r, j in s}` (MLS 10.4.1); as the only argument of a reduction call,
+    `sum(value for i in r)`, it is `bare` (written without braces)."""
+
+    value: "Expr"
+    indices: tuple["ForIndex", ...]
+    bare: bool = False
+
+
+@dataclass(frozen=True)
+class OutputTuple(Node):
+    """`(a, , c)`: the outputs a multi-output call is equated or assigned to (None for a skipped slot)."""
+
+    elements: tuple["Expr | None", ...]
+
+
 Expr = Union[
     Number, String, Boolean, Colon, End, ComponentRef, UnaryOp, BinaryOp,
-    IfExpr, Call, ArrayConstructor, Matrix, Range,
+    IfExpr, Call, ArrayConstructor, Matrix, Range, Comprehension, OutputTuple,
 ]
 
 

@@ -657,8 +657,13 @@ class AstBuilder:
         return ast.Matrix(tuple(tuple(row.items) for row in children), span=span)
 
     def comprehension(self, span, children):
-        self._unsupported(children[1], f"array comprehensions (`{{e for i in r}}`) are {OUTSIDE[3:]}")
-        return ast.ArrayConstructor((children[0],), span=span)
+        return ast.Comprehension(children[0], tuple(children[-1].items), span=span)
+
+    def output_tuple(self, span, children):
+        return ast.OutputTuple(tuple(c.value for c in children), span=span)
+
+    def tuple_item(self, span, children):
+        return _Marker("item", children[0] if children else None, span)
 
     def call(self, span, children):
         return self._call(children[0], children[1])
@@ -679,8 +684,8 @@ class AstBuilder:
         return _Args(tuple(positional), tuple(named), span)
 
     def reduction_args(self, span, children):
-        self._unsupported(children[1], f"reduction expressions (`f(e for i in r)`) are {OUTSIDE[3:]}")
-        return _Args((children[0],), (), span)
+        iterator = ast.Comprehension(children[0], tuple(children[-1].items), bare=True, span=span)
+        return _Args((iterator,), (), span)
 
     def named_argument(self, span, children):
         return ast.NamedArg(children[0].value, children[1], span=span)

@@ -115,6 +115,17 @@ def _call(expr: ast.Call) -> str:
     return f"{print_ref(expr.func)}({', '.join(args)})"
 
 
+def _comprehension(expr: ast.Comprehension) -> str:
+    indices = ", ".join(i.name + (f" in {print_expr(i.range)}" if i.range is not None else "")
+                        for i in expr.indices)
+    text = f"{print_expr(expr.value)} for {indices}"
+    return text if expr.bare else "{" + text + "}"
+
+
+def _output_tuple(expr: ast.OutputTuple) -> str:
+    return "(" + ", ".join(print_expr(e) if e is not None else "" for e in expr.elements) + ")"
+
+
 def _matrix(expr: ast.Matrix) -> str:
     return "[" + "; ".join(", ".join(print_expr(e) for e in row) for row in expr.rows) + "]"
 
@@ -133,6 +144,8 @@ _PRINTERS = {
     ast.ArrayConstructor: lambda e: "{" + ", ".join(print_expr(x) for x in e.elements) + "}",
     ast.Matrix: _matrix,
     ast.Range: _range,
+    ast.Comprehension: _comprehension,
+    ast.OutputTuple: _output_tuple,
 }
 
 
