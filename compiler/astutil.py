@@ -62,10 +62,10 @@ def substitute(node, name: str, value: ast.Expr):
             shadowed = shadowed or index.name == name
         body = node.value if shadowed else substitute(node.value, name, value)
         return replace(node, value=body, indices=tuple(indices))
-    return _map_children(node, lambda child: substitute(child, name, value))
+    return map_children(node, lambda child: substitute(child, name, value))
 
 
-def _map_children(node, fn):
+def map_children(node, fn):
     """`node` rebuilt with `fn` applied to every child node (tuples walked, other fields kept)."""
     if not isinstance(node, ast.Node):
         return node

@@ -38,6 +38,7 @@ from . import symengine_api as api
 from .flat import Variability
 from .parameters import dependency_order, evaluate, numeric_parameters, parameter_values
 from .eventcode import event_source
+from .funcgen import function_source
 from .events import plan_events, relation_descriptions
 from .pycode import PRELUDE, Printer, UnsupportedExpression
 from .vectorize import ARRAYS_LINE, GatheredLeaves, IndexTable, group_by_shape, group_statement, needs_errstate
@@ -158,13 +159,15 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
                                       if v.variability != Variability.DISCRETE},
                          relation_descriptions(full, solved) if solved else None)
     offset = len(plan.params)
-    printer = Printer(plan.code, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
+    functions, calls = function_source(structured.flat.functions, structured.flat.function_calls)
+    printer = Printer(plan.code, calls, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
     residuals = [eq.residual for eq in structured.equations] + list(plan.links)
     derivatives: dict = {}  # (residual, symbol) -> derivative, from the Jacobian for refine_start
     outputs = _outputs(structured, plan)  # every flat unknown not in y (aliases, closed-form algebraics)
     try:
         parts = [
             PRELUDE + "import json\n",
+            functions,
             _function("residual", residuals, printer),
             _jacobian_function("jacobian", residuals, plan, printer, derivatives=derivatives),
             _function("outputs", outputs[1], printer),
@@ -173,8 +176,8 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
             _start_function(structured, plan, printer),
             _refine_function(structured, plan, printer, derivatives),
             _param_update_function(plan, printer),
-            event_source(structured, plan, _function, events),
-            _relation_values_function(events.frozen, plan),
+            event_source(structured, plan, _function, events, calls),
+            _relation_values_function(events.frozen, plan, calls),
             _metadata(structured, plan, len(events.frozen), outputs[0]),
             MAKE_SYSTEM,
         ]
@@ -187,12 +190,13 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
     return CompiledModel(source, system, full, generated=structured)
 
 
-def _relation_values_function(frozen, plan: _Plan) -> str:
+def _relation_values_function(frozen, plan: _Plan, calls: dict) -> str:
     """`relation_values(t, y, yp, p, u, initial=False)`: the values (1.0 or 0.0) of the held relations
     and `initial()` calls at a point; the runtime passes initial=True during the initialization."""
-    calls = {r: "initial" for r in frozen if api.is_call(r)}  # printed `(initial > 0.5)`
+    kept = calls
+    calls = {r: "initial" for r in frozen if api.is_call(r, "initial")}  # printed `(initial > 0.5)`
     values = [r if r in calls else se.Piecewise((1.0, r), (0.0, True)) for r in frozen]
-    source = _function("relation_values", values, Printer(plan.code, frozen=calls))
+    source = _function("relation_values", values, Printer(plan.code, kept, frozen=calls))
     return source.replace("def relation_values(t, y, yp, p, u):", "def relation_values(t, y, yp, p, u, initial=False):")
 
 
@@ -546,7 +550,7 @@ def _param_update_function(plan: _Plan, printer: Printer) -> str:
     local = Printer(lambda name: plan.code(name).replace("p[", "q["), printer.calls)
     for k, variable in enumerate(plan.params):
         binding = variable.binding
-        if isinstance(binding, se.Basic) and binding.free_symbols:
+        if isinstance(binding, se.Basic) and (binding.free_symbols or symbolic.has_kept_call(binding)):
             lines.append(f"    q[{k}] = {local.print(binding)}")
     lines.append("    return np.array(q, dtype=float)")
     return "\n".join(lines)

@@ -36,8 +36,8 @@ class EventPrinter(Printer):
     true at the event where the relation became true.
     """
 
-    def __init__(self, names, left: Printer | None = None, initial: str = "False"):
-        super().__init__(names)
+    def __init__(self, names, left: Printer | None = None, initial: str = "False", calls: dict | None = None):
+        super().__init__(names, calls)
         self.left = left
         self.initial = initial  # the code of initial(): a variable of the function, or False
 
@@ -64,8 +64,9 @@ def _pre_of(expr):
     return expr.xreplace({s: symbolic.pre(s) for s in expr.free_symbols if not symbolic.is_pre(s)})
 
 
-def event_source(structured, plan, function_source, events) -> str:
-    """The event part of the generated module (see module docstring); `events` from `plan_events`."""
+def event_source(structured, plan, function_source, events, calls: dict | None = None) -> str:
+    """The event part of the generated module (see module docstring); `events` from `plan_events`,
+    `calls` the generated names of kept functions (`funcgen.function_source`)."""
     discrete = {v.name: k for k, v in enumerate(plan.params) if v.variability == Variability.DISCRETE}
 
     def names(name: str) -> str:
@@ -79,9 +80,10 @@ def event_source(structured, plan, function_source, events) -> str:
             return "p" + code  # y[i] -> py[i], yp[i] -> pyp[i]
         return code
 
-    printer = EventPrinter(names)
-    conditions_printer = EventPrinter(names, left=EventPrinter(left_names, initial="initial"), initial="initial")
-    actions_printer = EventPrinter(names, initial="initial")
+    printer = EventPrinter(names, calls=calls)
+    conditions_printer = EventPrinter(names, left=EventPrinter(left_names, initial="initial", calls=calls),
+                                      initial="initial", calls=calls)
+    actions_printer = EventPrinter(names, initial="initial", calls=calls)
     parts = [
         function_source("indicators", [i.expression for i in events.indicators], printer),
         "INDICATOR_INFO = " + repr([[i.description, i.location] for i in events.indicators]),

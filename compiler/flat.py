@@ -166,6 +166,81 @@ class FlatAssert:
 
 
 @dataclass(frozen=True)
+class FunctionVariable:
+    """An input, output or protected variable of a kept function."""
+
+    name: str
+    type_name: str
+    """`Real`, `Integer`, `Boolean` or `String`."""
+    role: str
+    """`input`, `output` or `protected`."""
+    dims: tuple = ()
+    """Checked size expressions (`lang.ast`), None for `:` (the size of the value given)."""
+    default: Any = None
+    """The checked binding (`lang.ast` expression), or None."""
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class FlatFunction:
+    """A user function kept as code: its interface and its checked body.
+
+    The body is the function's statements with every name resolved: a
+    `ComponentRef` names one of `variables` or an iterator, package constants
+    are literals, and a call names a built-in or another `FlatFunction` by its
+    full name. Code generation prints it as it is (`compiler/funcgen.py`).
+    """
+
+    name: str
+    """Full name, e.g. `Pkg.polyval`."""
+    variables: tuple[FunctionVariable, ...]
+    """Inputs, outputs and protected variables in declaration order."""
+    body: tuple = ()
+    """Checked `lang.ast` statements."""
+    derivative: str | None = None
+    """Full name of the function of `annotation(derivative = ...)` (MLS 12.7.1), or None."""
+    no_derivative: tuple[str, ...] = ()
+    """Inputs listed with `noDerivative`/`zeroDerivative`: the derivative function takes no seed for them."""
+    span: Span | None = None
+
+    def inputs(self) -> list[FunctionVariable]:
+        """The inputs in declaration order (the order of positional arguments)."""
+        return [v for v in self.variables if v.role == "input"]
+
+    def outputs(self) -> list[FunctionVariable]:
+        """The outputs in declaration order."""
+        return [v for v in self.variables if v.role == "output"]
+
+    def pretty(self) -> str:
+        """The checked function as Modelica text."""
+        from ..lang.printer import print_expr, print_statements
+
+        lines = [f"function {self.name}"]
+        for v in self.variables:
+            prefix = "protected " if v.role == "protected" else f"{v.role} "
+            dims = "[" + ", ".join(":" if d is None else print_expr(d) for d in v.dims) + "]" if v.dims else ""
+            default = f" = {print_expr(v.default)}" if v.default is not None else ""
+            lines.append(f"  {prefix}{v.type_name} {v.name}{dims}{default};")
+        lines += ["algorithm", *print_statements(self.body, 2), f"end {self.name};"]
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class FunctionCall:
+    """One call signature of a kept function in the equations: the argument sizes it is called with.
+
+    The call `f(x, A)` with x of size 3 and A of size 2x2 is the symengine
+    application `<key>(k, x[1], x[2], x[3], A[1,1], ...)` with `key` = `f#3;2x2`
+    and k the element of the flattened outputs (first output first) it stands for.
+    """
+
+    function: str
+    """The FlatFunction's full name."""
+    input_shapes: tuple[tuple[int, ...], ...]
+    output_shapes: tuple[tuple[int, ...], ...]
+
+
+@dataclass(frozen=True)
 class FlatModel:
     """The whole model as scalar variables and equations."""
 
@@ -177,8 +252,10 @@ class FlatModel:
     initial_equations: tuple[FlatEquation, ...] = ()
     whens: tuple[FlatWhen, ...] = ()
     asserts: tuple[FlatAssert, ...] = ()
-    functions: dict[str, Any] = field(default_factory=dict)
-    """User functions kept as calls (not inlined): name -> lang.ast.ClassDef."""
+    functions: dict[str, FlatFunction] = field(default_factory=dict)
+    """User functions kept as code (not inlined), by full name, with the functions they call."""
+    function_calls: dict[str, FunctionCall] = field(default_factory=dict)
+    """The symengine function name of each call signature of a kept function -> the signature."""
     experiment: dict[str, float] = field(default_factory=dict)
     """From `annotation(experiment(...))`: StartTime, StopTime, Tolerance, Interval."""
     description: str = ""

@@ -46,6 +46,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF104 | a connector or component used where a value is expected |
 | EF105 | a wrong call of a user function |
 | EF106 | array sizes that do not match (operands, constructor elements, an implicit `for` range) |
+| EF107 | a construct a function may not contain (MLS 12.2): `der`, `when`, `time`, assigning an input, ... |
 """
 
 from __future__ import annotations
@@ -62,7 +63,8 @@ from . import arrays, astutil, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
-from .functions import call_function
+from .funcbody import FunctionTable
+from .functions import call_function, call_outputs
 from .instantiate import (
     ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate, pick_element,
 )
@@ -145,7 +147,8 @@ class Flattener:
         self.initial: list[FlatEquation] = []
         self.whens: list[FlatWhen] = []
         self.asserts: list[FlatAssert] = []
-        self.functions: dict = {}
+        self.kept = FunctionTable()
+        """User functions kept as code and their call signatures."""
         self.connects: list[ConnectRecord] = []
         self.interfaces: list[tuple[Instance, str]] = []
         """(connector or input, path of the component where a connect to it would be written)."""
@@ -172,7 +175,7 @@ class Flattener:
         return FlatModel(
             name=root.cls.full_name, variables=self.variables, equations=tuple(self.equations),
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
-            functions=self.functions, experiment=self._experiment(root.cls),
+            functions=self.kept.functions, function_calls=self.kept.calls, experiment=self._experiment(root.cls),
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
         )
 
@@ -328,7 +331,7 @@ class Flattener:
             return self._value(target, ref)
 
         def call(node: ast.Call, args, named):
-            return call_function(self.builder, node, args, named, scope.lexical, kept=self.functions)
+            return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept)
 
         def structural(node):
             self._structural_use = True
@@ -388,11 +391,34 @@ class Flattener:
             self._call_equation(eq, scope)
 
     def _simple(self, eq: ast.SimpleEquation, scope: _Scope, target: list, kind: OriginKind) -> None:
+        if isinstance(eq.lhs, ast.OutputTuple):
+            self._multi_output(eq, scope, target, kind)
+            return
         lhs, rhs = self.convert(eq.lhs, scope), self.convert(eq.rhs, scope)
         origin = Origin(kind, scope.path)
         for left, right in _pairs(lhs, rhs, eq.span):
             left, right = symbolic.as_number(left), symbolic.as_number(right)
             target.append(FlatEquation(left - right, origin, eq.span, f"{left} = {right}", lhs=left, rhs=right))
+
+    def _multi_output(self, eq: ast.SimpleEquation, scope: _Scope, target: list, kind: OriginKind) -> None:
+        """`(a, , c) = f(x)`: each listed output of the call equals its slot (MLS 8.3.1)."""
+        outputs = self.call_outputs(eq.rhs, scope, len(eq.lhs.elements), eq.span)
+        origin = Origin(kind, scope.path)
+        for slot, value in zip(eq.lhs.elements, outputs):
+            if slot is None:
+                continue
+            for left, right in _pairs(self.convert(slot, scope), value, eq.span):
+                left, right = symbolic.as_number(left), symbolic.as_number(right)
+                target.append(FlatEquation(left - right, origin, eq.span, f"{left} = {right}", lhs=left, rhs=right))
+
+    def call_outputs(self, node, scope: _Scope, wanted: int, span) -> list:
+        """The first `wanted` outputs of user-function call `node` (the right side of `(a, b) = f(x)`)."""
+        if not isinstance(node, ast.Call) or (not node.func.is_global and node.func.dotted in symbolic.BUILTIN_NAMES):
+            raise StructuralError("EF105", "the right side of `(a, b) = ...` must be a call of a user function "
+                                  "with several outputs", span)
+        args = [self.convert(a, scope) for a in node.args]
+        named = {n.name: self.convert(n.value, scope) for n in node.named_args}
+        return call_outputs(self.builder, node, args, named, scope.lexical, kept=self.kept, wanted=wanted)
 
     def _for(self, eq, scope: _Scope, body_action) -> None:
         """Unroll a `for` (several indices nest, the first outermost)."""

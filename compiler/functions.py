@@ -1,14 +1,16 @@
-"""User functions: inlined when their algorithm is straight-line, kept as calls otherwise.
+"""User functions: inlined when their algorithm is straight-line, kept as code otherwise.
 
 A function whose `algorithm` holds only assignments to whole variables and
 `if` statements (nested freely) is *inlined*: its body is executed
 symbolically on the call's argument expressions, an `if` becoming a
 `Piecewise` per assigned variable, so the result stays differentiable for
 index reduction. Any other body (`for`, `while`, `return`, subscripted
-targets, ...) is *kept*: the call becomes the uninterpreted
-`symbolic.function(full_name)(args...)` and the definition goes into
-`FlatModel.functions` for code generation. Only the first output is
-returned (calls with several outputs are not in the language subset).
+targets, several outputs assigned together, ...) is *kept*: the function is
+checked into a `FlatFunction` (`compiler/funcbody.py`) for code generation,
+and each element of its outputs becomes the uninterpreted application
+`<key>(k, flat arguments...)` of its call signature (`flat.FunctionCall`;
+`symbolic.kept_call_key`). `call_outputs` gives every output of a call, for
+`(a, b) = f(x)`; `call_function` the first one.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ import symengine as se
 from ..lang import ast
 from ..lang.diagnostics import Note
 from . import symbolic
+from .flat import FunctionCall
+from .funcbody import FunctionTable, check_function
 from .instantiate import StructuralError
 from .lookup import ClassRef, closest
 
@@ -67,8 +71,32 @@ def _inlinable(statement: ast.Statement) -> bool:
 
 
 def call_function(builder, node: ast.Call, args: list, named: dict, lexical: ClassRef | None,
-                  structural: bool = False, kept: dict | None = None):
-    """The value of user-function call `node` with converted positional `args`."""
+                  structural: bool = False, kept: FunctionTable | None = None):
+    """The value of user-function call `node` with converted positional `args`: its first output."""
+    return call_outputs(builder, node, args, named, lexical, structural, kept, wanted=1)[0]
+
+
+def call_outputs(builder, node: ast.Call, args: list, named: dict, lexical: ClassRef | None,
+                 structural: bool = False, kept: FunctionTable | None = None, wanted: int = 1) -> list:
+    """The values of the first `wanted` outputs of user-function call `node`."""
+    info = _called_function(builder, node, lexical)
+    if len(info.outputs) < wanted:
+        raise StructuralError("EF105", f"`{info.cls.full_name}` has {len(info.outputs)} output(s), "
+                              f"{wanted} are asked for", node.span)
+    env = _bind_arguments(builder, info, node, args, named, kept)
+    if info.inlinable:
+        _run(builder, info, info.statements, env, kept)
+        return [_output(info, env, node, k) for k in range(wanted)]
+    if structural:
+        raise StructuralError("EI005", f"function `{info.cls.full_name}` cannot be evaluated while flattening "
+                              "(its body is not straight-line)", node.span)
+    if kept is None:
+        raise StructuralError("EF105", f"function `{info.cls.full_name}` cannot be called here (its body is "
+                              "not straight-line, so it is not inlined)", node.span)
+    return kept_outputs(builder, info, node, env, kept)[:wanted]
+
+
+def _called_function(builder, node: ast.Call, lexical: ClassRef | None) -> FunctionInfo:
     cls = builder.world.resolve_class_ref(node.func, lexical, node.func.span, quiet=True)
     if cls is None:
         candidates = builder.world.candidates(None, lexical) + sorted(symbolic.BUILTIN_NAMES)
@@ -80,23 +108,51 @@ def call_function(builder, node: ast.Call, args: list, named: dict, lexical: Cla
     info = function_info(builder, cls)
     if not info.outputs:
         raise StructuralError("EF105", f"function `{cls.full_name}` has no output", node.span)
-    env = _bind_arguments(builder, info, node, args, named)
-    if info.inlinable:
-        _run(builder, info, info.statements, env)
-        return _output(info, env, node)
-    if structural:
-        raise StructuralError("EI005", f"function `{cls.full_name}` cannot be evaluated while flattening "
-                              "(its body is not straight-line)", node.span)
-    if kept is not None:
-        kept[cls.full_name] = cls.cdef
+    return info
+
+
+def kept_outputs(builder, info: FunctionInfo, node: ast.Call, env: dict, kept: FunctionTable) -> list:
+    """Every output of a call of a kept function: arrays of `<key>(k, flat args...)` applications."""
+    function = check_function(builder, info.cls, kept)
     values = [symbolic.as_number(env[c.name]) for c in info.inputs]
-    if any(isinstance(v, np.ndarray) for v in values):
-        raise StructuralError("EF105", f"array arguments of the kept function `{cls.full_name}` are not supported",
-                              node.span)
-    return symbolic.function(cls.full_name)(*values)
+    for comp, value, variable in zip(info.inputs, values, function.inputs()):
+        if isinstance(value, str):
+            raise StructuralError("EF105", f"String input `{comp.name}` of the kept function "
+                                  f"`{info.cls.full_name}` is not supported", node.span)
+        if np.ndim(value) != len(variable.dims):
+            raise StructuralError("EF105", f"input `{comp.name}` of `{info.cls.full_name}` has {len(variable.dims)} "
+                                  f"dimension(s), the argument {np.ndim(value)}", node.span)
+    shapes = tuple(tuple(np.shape(v)) for v in values)
+    outputs = tuple(_output_shape(builder, info, comp, env, node) for comp in info.outputs)
+    key = symbolic.kept_call_key(function.name, shapes)
+    kept.calls[key] = FunctionCall(function.name, shapes, outputs)
+    flat_args = [a for v in values for a in (v.flat if isinstance(v, np.ndarray) else [v])]
+    apply, results, k = symbolic.function(key), [], 0
+    for shape in outputs:
+        size = int(np.prod(shape)) if shape else 1
+        elements = [apply(se.Integer(k + i), *flat_args) for i in range(size)]
+        k += size
+        results.append(np.array(elements, dtype=object).reshape(shape) if shape else elements[0])
+    return results
 
 
-def _bind_arguments(builder, info: FunctionInfo, node: ast.Call, args: list, named: dict) -> dict:
+def _output_shape(builder, info: FunctionInfo, comp: ast.Component, env: dict, node: ast.Call) -> tuple:
+    """The sizes of output `comp` at this call (its declared sizes evaluated with the arguments)."""
+    shape = []
+    for dim in tuple(comp.dims) + tuple(comp.type_dims):
+        if isinstance(dim, ast.Colon):
+            raise StructuralError("EF105", f"output `{comp.name}` of `{info.cls.full_name}` has a `:` size; a "
+                                  "call in an equation needs sizes known from the arguments", node.span)
+        value = _evaluate(builder, info, dim, env, info.cls, None)
+        try:
+            shape.append(int(value))
+        except (TypeError, RuntimeError) as err:
+            raise StructuralError("EF105", f"the size of output `{comp.name}` of `{info.cls.full_name}` is not "
+                                  f"known while flattening (`{value}`)", node.span) from err
+    return tuple(shape)
+
+
+def _bind_arguments(builder, info: FunctionInfo, node: ast.Call, args: list, named: dict, kept) -> dict:
     """Inputs from positional and named arguments, then defaults and local bindings in order."""
     if len(args) > len(info.inputs):
         raise StructuralError("EF105", f"`{info.cls.full_name}` takes {len(info.inputs)} input(s), "
@@ -112,37 +168,37 @@ def _bind_arguments(builder, info: FunctionInfo, node: ast.Call, args: list, nam
             continue
         binding = comp.modification.binding if comp.modification is not None else None
         if binding is not None:
-            env[comp.name] = _evaluate(builder, info, binding, env, info.cls)
+            env[comp.name] = _evaluate(builder, info, binding, env, info.cls, kept)
         elif comp in info.inputs:
             raise StructuralError("EF105", f"input `{comp.name}` of `{info.cls.full_name}` is not given",
                                   node.span)
     return env
 
 
-def _evaluate(builder, info: FunctionInfo, expr: ast.Expr, env: dict, lexical):
+def _evaluate(builder, info: FunctionInfo, expr: ast.Expr, env: dict, lexical, kept):
     """Convert `expr` with function variables from `env`, other names as package constants."""
     def resolve(ref: ast.ComponentRef):
         name = ref.parts[0].name
         if len(ref.parts) == 1 and name in env:
             value = env[name]
             if ref.parts[0].subscripts:
-                return _subscript(builder, info, value, ref, env, lexical)
+                return _subscript(builder, info, value, ref, env, lexical, kept)
             return value
         target = builder.locate(ref, None, lexical, {}, lambda e, end: builder._index(e, None, lexical, {}, end))
         return builder.value_of_target(target, ref, f"a name in function `{info.cls.full_name}`")
 
     def call(node: ast.Call, args, named):
-        return call_function(builder, node, args, named, lexical)
+        return call_function(builder, node, args, named, lexical, kept=kept)
 
     return symbolic.to_symbolic(expr, resolve, call=call)
 
 
-def _subscript(builder, info, value, ref: ast.ComponentRef, env: dict, lexical):
+def _subscript(builder, info, value, ref: ast.ComponentRef, env: dict, lexical, kept):
     if not isinstance(value, np.ndarray):
         raise StructuralError("EF102", f"`{ref.dotted}` is not an array", ref.span)
     index = []
     for sub, size in zip(ref.parts[0].subscripts, value.shape):
-        converted = symbolic.to_symbolic(sub, lambda r: _evaluate(builder, info, r, env, lexical), end=size)
+        converted = symbolic.to_symbolic(sub, lambda r: _evaluate(builder, info, r, env, lexical, kept), end=size)
         try:
             index.append(int(converted) - 1)
         except (TypeError, RuntimeError) as err:
@@ -151,31 +207,35 @@ def _subscript(builder, info, value, ref: ast.ComponentRef, env: dict, lexical):
     return value[tuple(index)]
 
 
-def _run(builder, info: FunctionInfo, statements, env: dict) -> None:
+def _run(builder, info: FunctionInfo, statements, env: dict, kept) -> None:
     """Execute inlinable statements symbolically, updating `env`."""
     for statement in statements:
         if isinstance(statement, ast.Assignment):
-            env[statement.targets[0].parts[0].name] = _evaluate(builder, info, statement.value, env, info.cls)
+            target = statement.targets[0]
+            if any(c.name == target.parts[0].name for c in info.inputs):
+                raise StructuralError("EF107", f"`{target.dotted}` is an input of `{info.cls.full_name}` and "
+                                      "cannot be assigned (MLS 12.2)", target.span)
+            env[target.parts[0].name] = _evaluate(builder, info, statement.value, env, info.cls, kept)
         else:
-            _run_if(builder, info, statement, env)
+            _run_if(builder, info, statement, env, kept)
 
 
-def _run_if(builder, info: FunctionInfo, statement: ast.IfStatement, env: dict) -> None:
+def _run_if(builder, info: FunctionInfo, statement: ast.IfStatement, env: dict, kept) -> None:
     """Each branch on its own copy of `env`; then every variable becomes a Piecewise over the branches."""
     outcomes = []
     for condition_node, body in statement.branches:
-        condition = symbolic.as_condition(_evaluate(builder, info, condition_node, env, info.cls),
+        condition = symbolic.as_condition(_evaluate(builder, info, condition_node, env, info.cls, kept),
                                           condition_node.span)
         if condition == se.false:
             continue
         branch_env = dict(env)
-        _run(builder, info, body, branch_env)
+        _run(builder, info, body, branch_env, kept)
         outcomes.append((branch_env, condition))
         if condition == se.true:
             break
     else:
         else_env = dict(env)
-        _run(builder, info, statement.else_body, else_env)
+        _run(builder, info, statement.else_body, else_env, kept)
         outcomes.append((else_env, se.true))
     names = sorted({name for branch_env, _ in outcomes for name in branch_env})
     for name in names:
@@ -194,8 +254,8 @@ def _same(a, b) -> bool:
     return a is b or a == b
 
 
-def _output(info: FunctionInfo, env: dict, node: ast.Call):
-    name = info.outputs[0].name
+def _output(info: FunctionInfo, env: dict, node: ast.Call, k: int = 0):
+    name = info.outputs[k].name
     if name not in env:
         raise StructuralError("EF105", f"output `{name}` of `{info.cls.full_name}` is never assigned", node.span)
     return env[name]

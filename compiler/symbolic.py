@@ -84,6 +84,44 @@ def function(name: str) -> Callable[..., se.Expr]:
     return _FUNCTIONS[name]
 
 
+KEPT_MARK = "#"
+"""Separates a kept function's name from its call signature in the names of its applications."""
+PARTIAL_MARK = "'"
+"""Appended once per order to a kept call's name for its partial derivatives."""
+
+
+def kept_call_key(function_name: str, input_shapes) -> str:
+    """The name of the applications of a kept function called with arguments of these sizes:
+    `f#` for scalars only, `f#3;;2x2` for a vector of 3, a scalar and a 2x2 matrix."""
+    signature = ";".join("x".join(str(n) for n in shape) for shape in input_shapes)
+    return f"{function_name}{KEPT_MARK}{signature if any(input_shapes) else ''}"
+
+
+def kept_call_parts(name: str) -> tuple[str, int] | None:
+    """(key, order of the partial derivative) of the name of a kept call's application, else None.
+
+    `f#3'` is the first partial derivative of key `f#3`: its arguments are (k, j, flat arguments),
+    j the 0-based argument it differentiates by; order r has r such indices after k."""
+    if KEPT_MARK not in name:
+        return None
+    key = name.rstrip(PARTIAL_MARK)
+    return key, len(name) - len(key)
+
+
+def kept_partial(call, index: int):
+    """d call / d (its flat argument `index`): the application of the next-order partial."""
+    key, order = kept_call_parts(call.get_name())
+    leading = 1 + order  # k, then one index per order already taken
+    args = call.args
+    return function(key + PARTIAL_MARK * (order + 1))(*args[:leading], se.Integer(index), *args[leading:])
+
+
+def has_kept_call(expr) -> bool:
+    """Whether `expr` applies a kept function (a parameter binding computed by generated code)."""
+    return isinstance(expr, se.Basic) and api.any_call(
+        expr, lambda node: api.kind(node) == api.CALL and kept_call_parts(node.get_name()) is not None)
+
+
 def function_name(expr: se.Basic) -> str | None:
     """The name of an uninterpreted function application, else None."""
     return api.call_name(expr)
@@ -167,6 +205,26 @@ def differentiate(expr: se.Basic, symbol: se.Symbol) -> se.Basic:
     return collapse_piecewise(result.xreplace(held) if held else result)
 
 
+def _kept_chain(call, held: dict):
+    """A stand-in for a kept call C = F(k, a) whose derivative is the chain rule
+    sum_j dF/da_j * da_j/ds: C0 + sum_j P_j*(a_j - A_j) with C0, P_j, A_j held (derivative 0)
+    and restored as C, the partial applications and a_j after differentiating."""
+    _, order = kept_call_parts(call.get_name())
+    arguments = call.args[1 + order:]
+    value = _held(call, held)
+    for j, argument in enumerate(arguments):
+        if not free_symbols(argument):
+            continue
+        value += _held(kept_partial(call, j), held) * (argument - _held(argument, held))
+    return value
+
+
+def _held(expr, held: dict):
+    placeholder = se.Dummy(f"held{len(held)}")
+    held[placeholder] = expr
+    return placeholder
+
+
 def partials(expr: se.Basic, symbols) -> list:
     """`[differentiate(expr, s) for s in symbols]`, with the calls of `expr` inspected (and
     rewritten) once for all symbols: that scan costs more than the derivatives themselves."""
@@ -234,6 +292,8 @@ def _rewrite(function, held):
             result = se.Piecewise((result, keep), (other, True))
         return result
     name = function.get_name() if kind == api.CALL else kind
+    if kind == api.CALL and kept_call_parts(name) is not None:
+        return _kept_chain(function, held)
     if name in TRANSPARENT_FUNCTIONS:
         return args[TRANSPARENT_FUNCTIONS[name]]
     if kind in ("sign", "floor", "ceil") or name in PIECEWISE_CONSTANT_FUNCTIONS:
@@ -910,10 +970,26 @@ def _print(expr) -> tuple[str, int]:
     if kind in _REL_TEXT:
         left, right = expr.args
         return f"{_wrap(left, _PREC_REL + 1)} {_REL_TEXT[kind]} {_wrap(right, _PREC_REL + 1)}", _PREC_REL
+    if kind == api.CALL and kept_call_parts(expr.get_name()) is not None:
+        return _print_kept(expr), _PREC_ATOM
     if kind == api.CALL or kind in api.MATH_FUNCTIONS:
         fname = expr.get_name() if kind == api.CALL else kind
         return f"{fname}({', '.join(_print(a)[0] for a in expr.args)})", _PREC_ATOM
     return str(expr), _PREC_ATOM
+
+
+def _print_kept(expr) -> str:
+    """`f(a, b)` for output element 1 of a kept call, `f(a, b)[k]` for element k of the flattened
+    outputs; a partial derivative as `pder(f(a, b), j)` by its flat argument j (1-based)."""
+    key, order = kept_call_parts(expr.get_name())
+    args = expr.args
+    text = f"{key.split(KEPT_MARK)[0]}({', '.join(_print(a)[0] for a in args[1 + order:])})"
+    element = int(args[0])
+    if element:
+        text += f"[{element + 1}]"
+    for j in args[1:1 + order]:
+        text = f"pder({text}, {int(j) + 1})"
+    return text
 
 
 def _print_number(expr) -> tuple[str, int]:

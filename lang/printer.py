@@ -268,6 +268,11 @@ def _branches(node, indent: int, printer, first: str, other: str) -> list[str]:
     return lines
 
 
+def print_statements(statements, indent: int = 0) -> list[str]:
+    """The lines of a statement list (an algorithm section's body) at `indent` levels."""
+    return _block(statements, indent, _print_statement)
+
+
 def _print_statement(st, indent: int) -> list[str]:
     pad = INDENT * indent
     tail = _description(st.description) + ";"

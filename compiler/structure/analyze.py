@@ -16,6 +16,11 @@ Steps, each a separate module:
 6. `blt.sort_blt` and `tearing.tear` on the index-1 system, for the report
    and initialization.
 7. `init.initial_problem` applies SPEC §1.7.
+
+A kept user function in an equation that index reduction differentiates
+needs exact derivatives, from its `derivative` annotation (MLS 12.7.1), as
+many levels deep as the equation is differentiated: ES011 otherwise (the
+finite differences that serve the Jacobian would leave the constraint drifting).
 """
 
 from __future__ import annotations
@@ -23,7 +28,9 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from ...lang.diagnostics import Note, error
-from ..flat import FlatModel
+from .. import symbolic
+from .. import symengine_api as api
+from ..flat import FlatModel, OriginKind
 from . import blt, diagnose, dm, dummy, graph, init, pantelides, reassemble, tearing
 from .alias import eliminate_aliases
 from .discrete import eliminate_discrete_definitions
@@ -49,10 +56,52 @@ def analyze(flat: FlatModel) -> StructuredDAE:
     except pantelides.StructurallySingularError as exc:
         raise _singular_error(exc, space, equations) from None
     equations = reassemble.differentiate(equations, reduction, space)
+    _check_kept_derivatives(equations, flat)
     values = reassemble.start_point(flat, aliases, space)
     priority = [STATE_PRIORITY.get(space.state_select(v), 0) for v in range(len(space.symbols))]
     context = SelectionContext(flat, aliases, space, reduction, tuple(equations), priority)
     return _with_selection(context, values)
+
+
+def _check_kept_derivatives(equations, flat: FlatModel) -> None:
+    """ES011 for a differentiated equation holding a partial derivative of a kept function that
+    its chain of `derivative` annotations does not give exactly."""
+    for eq in equations:
+        if eq.origin.kind != OriginKind.DIFFERENTIATED:
+            continue
+        found: list = []
+        api.any_call(eq.residual, lambda node, found=found: _kept_partial_too_deep(node, flat, found))
+        if found:
+            name, order = found[0]
+            missing = "no `derivative` annotation" if order == 1 else f"no derivative of order {order}"
+            raise error("ES011", f"index reduction differentiates this equation, which calls `{name}`, but "
+                        f"`{name}` has {missing} (MLS 12.7.1)", eq.span,
+                        Note(f"add `annotation(derivative = {name.rsplit('.', 1)[-1]}_der)` with a function "
+                             "computing its derivative, or write it with assignments and `if` only so that it "
+                             "is inlined"),
+                        Note(f"the differentiated equation: {symbolic.to_modelica(eq.residual)} = 0"))
+
+
+def _kept_partial_too_deep(node, flat: FlatModel, found: list) -> bool:
+    parts = symbolic.kept_call_parts(node.get_name()) if api.kind(node) == api.CALL else None
+    if parts is None or not parts[1]:
+        return False
+    call = flat.function_calls.get(parts[0])
+    if call is None or _derivative_depth(flat, call.function) >= parts[1]:
+        return False
+    found.append((call.function, parts[1]))
+    return True
+
+
+def _derivative_depth(flat: FlatModel, name: str) -> int:
+    """How many times the `derivative` annotations of function `name` chain."""
+    depth, seen = 0, {name}
+    function = flat.functions.get(name)
+    while function is not None and function.derivative is not None and function.derivative not in seen:
+        depth += 1
+        seen.add(function.derivative)
+        function = flat.functions.get(function.derivative)
+    return depth
 
 
 @dataclass(frozen=True)

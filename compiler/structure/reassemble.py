@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import symengine as se
 
-from ...lang.diagnostics import error
+from ...lang.diagnostics import Note, error
 from .. import symbolic
 from ..flat import FlatEquation, FlatModel, Origin, OriginKind, Variability
 from ..parameters import evaluate, parameter_values
@@ -103,7 +103,12 @@ def differentiate(equations: list[FlatEquation], reduction, space: VariableSpace
         if target < 0:
             continue
         source = result[e]
-        residual = symbolic.time_derivative(source.residual, space.known)
+        try:
+            residual = symbolic.time_derivative(source.residual, space.known)
+        except symbolic.NotDifferentiable as exc:
+            raise error("ES012", f"index reduction must differentiate this equation, but {exc}", source.span,
+                        Note("a model whose constraints need this equation differentiated cannot use that "
+                             "function here")) from None
         times = _times(source) + 1
         root = source.origin.detail.split(" of ", 1)[-1] if times > 1 else (source.text or symbolic.to_modelica(source.residual))
         origin = Origin(OriginKind.DIFFERENTIATED, source.origin.component, f"d^{times}/dt^{times} of {root}")

@@ -6,16 +6,14 @@ quantity computed here by numpy from the closed form x[i](t) = exp(-i^2 t).
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from features_support import MODELS, at_end
 
 import mphlang
 from mphlang.compiler.flatten import flatten
 from mphlang.lang.parser import parse
 
-MODELS = Path(__file__).resolve().parent / "models"
 TOL = 1e-6  # the model runs at Tolerance = 1e-8; outputs are closed forms of the states
 
 
@@ -26,14 +24,6 @@ def result():
     return outcome
 
 
-def _at_end(result, name: str, shape: tuple[int, ...]) -> np.ndarray:
-    """The final value of array variable `name` of size `shape` (1-based element names)."""
-    out = np.empty(shape)
-    for index in np.ndindex(*shape):
-        out[index] = result[f"{name}[{','.join(str(i + 1) for i in index)}]"][-1]
-    return out
-
-
 def test_reductions_and_comprehensions_match_the_closed_form(result):
     v = np.arange(1, 5) ** 2.0
     x = np.exp(-v * result.t[-1])
@@ -42,26 +32,26 @@ def test_reductions_and_comprehensions_match_the_closed_form(result):
     assert result["mx"][-1] == pytest.approx((x * v).max(), abs=TOL)
     assert result["mn"][-1] == pytest.approx((x + np.arange(1, 5)).min(), abs=TOL)
     assert result["empty"][-1] == pytest.approx(0 + 1)
-    assert _at_end(result, "q", (4,)) == pytest.approx(2 * x, abs=TOL)
-    assert _at_end(result, "w", (4,)) == pytest.approx(x, abs=TOL)
-    assert _at_end(result, "c", (8,)) == pytest.approx(np.concatenate([x, v]), abs=TOL)
+    assert at_end(result, "q", (4,)) == pytest.approx(2 * x, abs=TOL)
+    assert at_end(result, "w", (4,)) == pytest.approx(x, abs=TOL)
+    assert at_end(result, "c", (8,)) == pytest.approx(np.concatenate([x, v]), abs=TOL)
 
 
 def test_matrix_built_ins_match_numpy(result):
     m = np.array([[0, -3, 2], [3, 0, -1], [-2, 1, 0]], float)  # skew({1, 2, 3})
-    assert _at_end(result, "d", (4, 4)) == pytest.approx(np.diag(np.arange(1, 5) ** 2.0))
-    assert _at_end(result, "o", (2, 3)) == pytest.approx(np.outer([1, 2], [3, 4, 5]))
-    assert _at_end(result, "y", (3,)) == pytest.approx(m @ [1, 0, 0])
-    assert _at_end(result, "t", (3, 3)) == pytest.approx(m.T)
-    assert _at_end(result, "sl", (2,)) == pytest.approx([4, 9])
-    assert _at_end(result, "col", (3,)) == pytest.approx(m[:, 0])
-    assert _at_end(result, "sub", (2, 3)) == pytest.approx(m[1:3, :])
-    assert _at_end(result, "mm", (3, 3)) == pytest.approx(2 * m @ m - 2 * m.T @ m)
-    assert _at_end(result, "vm", (3,)) == pytest.approx(np.array([1, 2, 3]) @ m)
-    assert _at_end(result, "toeplitz", (2, 3)) == pytest.approx(np.array([[i - j for i in (1, 2, 3)] for j in (1, 2)]))
-    assert _at_end(result, "lin", (5,)) == pytest.approx(np.linspace(0, 1, 5) + 1)
-    assert _at_end(result, "sym", (2, 2)) == pytest.approx(np.array([[1, 2], [2, 4]]))
-    assert _at_end(result, "arr", (2, 2)) == pytest.approx(np.array([[1, 2], [3, 4]]))
+    assert at_end(result, "d", (4, 4)) == pytest.approx(np.diag(np.arange(1, 5) ** 2.0))
+    assert at_end(result, "o", (2, 3)) == pytest.approx(np.outer([1, 2], [3, 4, 5]))
+    assert at_end(result, "y", (3,)) == pytest.approx(m @ [1, 0, 0])
+    assert at_end(result, "t", (3, 3)) == pytest.approx(m.T)
+    assert at_end(result, "sl", (2,)) == pytest.approx([4, 9])
+    assert at_end(result, "col", (3,)) == pytest.approx(m[:, 0])
+    assert at_end(result, "sub", (2, 3)) == pytest.approx(m[1:3, :])
+    assert at_end(result, "mm", (3, 3)) == pytest.approx(2 * m @ m - 2 * m.T @ m)
+    assert at_end(result, "vm", (3,)) == pytest.approx(np.array([1, 2, 3]) @ m)
+    assert at_end(result, "toeplitz", (2, 3)) == pytest.approx(np.array([[i - j for i in (1, 2, 3)] for j in (1, 2)]))
+    assert at_end(result, "lin", (5,)) == pytest.approx(np.linspace(0, 1, 5) + 1)
+    assert at_end(result, "sym", (2, 2)) == pytest.approx(np.array([[1, 2], [2, 4]]))
+    assert at_end(result, "arr", (2, 2)) == pytest.approx(np.array([[1, 2], [3, 4]]))
 
 
 def _flat(text: str):

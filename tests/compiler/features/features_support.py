@@ -1,0 +1,19 @@
+"""Shared helpers of the feature tests: model files, the final value of an array variable."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+MODELS = HERE / "models"
+ERRORS = HERE / "errors"
+
+
+def at_end(result, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """The final value of array variable `name` of size `shape` (1-based element names)."""
+    out = np.empty(shape)
+    for index in np.ndindex(*shape):
+        out[index] = result[f"{name}[{','.join(str(i + 1) for i in index)}]"][-1]
+    return out
