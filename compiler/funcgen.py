@@ -77,6 +77,16 @@ def function_source(functions: dict[str, FlatFunction], calls: dict[str, Functio
     return "\n\n\n".join(parts), names
 
 
+def run_now(functions: dict[str, FlatFunction], name: str, args: list):
+    """Call FlatFunction `name` on numeric `args` now (a size or parameter needed while flattening):
+    its outputs as a tuple of numbers and numpy arrays. The source is generated from the checked
+    bodies only, like the model's."""
+    source = "\n\n\n".join([IMPORTS] + [BodyPrinter(f, functions).source() for f in functions.values()])
+    namespace: dict = {"__name__": "mphlang_constant_functions"}
+    exec(compile(source, f"<mphlang functions of {name}>", "exec"), namespace)  # noqa: S102 - our own source
+    return namespace[function_name(name)](*args)
+
+
 def _call_site(target: str, call: FunctionCall, functions: dict[str, FlatFunction]) -> str:
     """`target = KeptFunction(...)` for one call signature, with its derivative chain, and the partials."""
     lines = [f"{target} = {_kept_expression(call.function, call.input_shapes, call.output_shapes, functions, 0)}"]

@@ -25,6 +25,7 @@ from ..lang.diagnostics import Note
 from . import symbolic
 from .flat import FunctionCall
 from .funcbody import FunctionTable, check_function
+from .funcgen import run_now
 from .instantiate import StructuralError
 from .lookup import ClassRef, closest
 
@@ -88,8 +89,7 @@ def call_outputs(builder, node: ast.Call, args: list, named: dict, lexical: Clas
         _run(builder, info, info.statements, env, kept)
         return [_output(info, env, node, k) for k in range(wanted)]
     if structural:
-        raise StructuralError("EI005", f"function `{info.cls.full_name}` cannot be evaluated while flattening "
-                              "(its body is not straight-line)", node.span)
+        return _outputs_now(builder, info, node, env)[:wanted]
     if kept is None:
         raise StructuralError("EF105", f"function `{info.cls.full_name}` cannot be called here (its body is "
                               "not straight-line, so it is not inlined)", node.span)
@@ -134,6 +134,40 @@ def kept_outputs(builder, info: FunctionInfo, node: ast.Call, env: dict, kept: F
         k += size
         results.append(np.array(elements, dtype=object).reshape(shape) if shape else elements[0])
     return results
+
+
+def _outputs_now(builder, info: FunctionInfo, node: ast.Call, env: dict) -> list:
+    """The outputs of a kept function evaluated while flattening (its arguments must be known numbers)."""
+    table = FunctionTable()
+    function = check_function(builder, info.cls, table)
+    args = [_numeric(env[v.name], v.type_name, node) for v in function.inputs()]
+    try:
+        results = run_now(table.functions, function.name, args)
+    except (ValueError, ArithmeticError, IndexError, TypeError) as exc:
+        raise StructuralError("EI005", f"evaluating `{function.name}` while flattening failed: {exc}",
+                              node.span) from None
+    return [_symbolic(value, v.type_name) for value, v in zip(results, function.outputs())]
+
+
+def _numeric(value, type_name: str, node: ast.Call):
+    """A known argument as a Python number or numpy array of the input's type."""
+    try:
+        array = np.array(symbolic.as_number(value), dtype=float)
+    except (TypeError, RuntimeError) as err:
+        raise StructuralError("EI003", f"the arguments of `{node.func.dotted}` must be known while flattening "
+                              f"here, got `{value}`", node.span) from err
+    if type_name in ("Integer", "Boolean"):
+        array = array.astype(np.int64 if type_name == "Integer" else bool)
+    return array if array.ndim else array.item()
+
+
+def _symbolic(value, type_name: str):
+    """A computed output as a symengine number (or object array of them)."""
+    if np.ndim(value):
+        return symbolic._elementwise(lambda v: _symbolic(v, type_name), np.asarray(value, dtype=object))
+    if type_name in ("Integer", "Boolean"):
+        return symbolic.number(int(value) if type_name == "Integer" else bool(value))
+    return symbolic.number(float(value))
 
 
 def _output_shape(builder, info: FunctionInfo, comp: ast.Component, env: dict, node: ast.Call) -> tuple:

@@ -64,4 +64,4 @@ def evaluate(expr, values: dict, default: float = 0.0) -> float:
     try:
         return float(substituted)
     except (RuntimeError, TypeError, ValueError):
-        return float(se.N(substituted)) if not substituted.free_symbols else default
+        return default  # free symbols left, or a kept function's value (computed by generated code)

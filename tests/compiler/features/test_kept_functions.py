@@ -50,6 +50,12 @@ def test_the_derivative_annotation_drives_index_reduction():
     assert result["y"] == pytest.approx(result["x"] ** 2, abs=1e-9)  # the constraint holds exactly
 
 
+def test_a_kept_function_gives_a_size_while_flattening_and_a_parameter_at_run_time():
+    result = _run("Sizes")
+    assert result["n"][-1] == 4 and result["g"][-1] == pytest.approx(4.5)
+    assert at_end(result, "x", (4,)) == pytest.approx(np.exp(-4.5 * np.arange(1, 5)), abs=1e-7)
+
+
 def test_the_model_text_shows_the_calls():
     flat = mphlang.load(MODELS / "KeptFunctions.mph", "KeptFunctions.Arrays").flat
     assert "KeptFunctions.horner" in flat.functions and "KeptFunctions.extremes" in flat.functions
