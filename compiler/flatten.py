@@ -63,6 +63,7 @@ from . import arrays, astutil, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
+from .algorithms import flatten_algorithm
 from .funcbody import FunctionTable
 from .functions import call_function, call_outputs
 from .instantiate import (
@@ -121,18 +122,23 @@ def _collect_models(cls: ClassRef | None, world: ClassWorld, out: list[ClassRef]
                 _collect_models(world.nested(cls, element), world, out)
 
 
-class _Scope:
-    """Where an expression is converted: instance path, lexical class, `for` indices."""
+class Scope:
+    """Where an expression is converted: instance path, lexical class, `for` indices, and in an
+    algorithm the values assigned so far (`env`: leaf Instance -> value, or None for its symbol)."""
 
-    __slots__ = ("path", "lexical", "loop")
+    __slots__ = ("path", "lexical", "loop", "env")
 
-    def __init__(self, path: str, lexical: ClassRef | None, loop: dict | None = None) -> None:
+    def __init__(self, path: str, lexical: ClassRef | None, loop: dict | None = None, env=None) -> None:
         self.path = path
         self.lexical = lexical
         self.loop = loop or {}
+        self.env = env
 
-    def with_index(self, name: str, value) -> "_Scope":
-        return _Scope(self.path, self.lexical, {**self.loop, name: value})
+    def with_index(self, name: str, value) -> "Scope":
+        return Scope(self.path, self.lexical, {**self.loop, name: value}, self.env)
+
+    def with_env(self, env) -> "Scope":
+        return Scope(self.path, self.lexical, self.loop, env)
 
 
 class Flattener:
@@ -234,8 +240,11 @@ class Flattener:
         needed a subscript, a size or an array falls back to the AST walk.
         """
         info = self.tree.class_info(node.cls)
-        for section, _owner in info.algorithms:
-            self.error("EF007", "algorithm sections are only supported inside functions", section.span)
+        self._equation_sections(node, info)
+        for section, owner in info.algorithms:
+            self.guarded(lambda s=section, o=owner: flatten_algorithm(self, s, Scope(node.path, o), o))
+
+    def _equation_sections(self, node: Instance, info) -> None:
         template = self._templates.get(id(node.cls))
         if template is not None and node.path:
             equations, initial = template.instantiate(node.path)
@@ -245,7 +254,7 @@ class Flattener:
         marks = (len(self.equations), len(self.initial), len(self.errors), len(self.builder.errors))
         self._structural_use = False
         for section, owner in info.equations:
-            scope = _Scope(node.path, owner)
+            scope = Scope(node.path, owner)
             for equation in section.equations:
                 self.guarded(lambda e=equation, s=scope, i=section.initial: self._equation(e, s, i))
         clean = marks[2:] == (len(self.errors), len(self.builder.errors)) and not self._structural_use
@@ -305,7 +314,7 @@ class Flattener:
             return symbolic.number(expr.value) if expr.is_integer else se.Float(float(expr.value))
         if isinstance(expr, ast.String):
             return expr.value
-        value = self.convert(expr, _Scope(bound.scope, bound.lexical))
+        value = self.convert(expr, Scope(bound.scope, bound.lexical))
         return pick_element(value, bound.index, expr.span)
 
     def _binding_equation(self, leaf: Instance, value) -> None:
@@ -320,7 +329,7 @@ class Flattener:
 
     # ------------------------------------------------------------ expressions
 
-    def convert(self, expr: ast.Expr, scope: _Scope):
+    def convert(self, expr: ast.Expr, scope: Scope):
         """Symbolic value of `expr`: variables as symbols, package constants and loop indices as numbers."""
         def index_value(sub, end):
             self._structural_use = True
@@ -328,7 +337,7 @@ class Flattener:
 
         def resolve(ref: ast.ComponentRef):
             target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value)
-            return self._value(target, ref)
+            return self._value(target, ref, scope.env)
 
         def call(node: ast.Call, args, named):
             return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept)
@@ -339,21 +348,22 @@ class Flattener:
 
         return symbolic.to_symbolic(expr, resolve, call=call, is_constant=self._is_constant, structural=structural)
 
-    def _value(self, target, ref: ast.ComponentRef):
+    def _value(self, target, ref: ast.ComponentRef, env=None):
         if isinstance(target, Instance):
             if target.is_array:
                 self._structural_use = True
                 out = np.empty(target.dims, dtype=object)
                 for index, element in target.elements.items():
-                    out[tuple(i - 1 for i in index)] = self._value(element, ref)
+                    out[tuple(i - 1 for i in index)] = self._value(element, ref, env)
                 return out
             if not target.cls.is_builtin:
                 raise StructuralError("EF104", f"`{target.path}` is a {target.kind}, not a value", ref.span)
             if target.cls.name == "String":  # known while flattening (SPEC 1.2: parameters only)
                 return self.builder.leaf_value(target, ref, "a String")
-            return symbolic.var(target.path)
+            assigned = env(target) if env is not None else None
+            return symbolic.var(target.path) if assigned is None else assigned
         if isinstance(target, np.ndarray):
-            return symbolic._elementwise(lambda t: self._value(t, ref), target)
+            return symbolic._elementwise(lambda t: self._value(t, ref, env), target)
         if isinstance(target, (int, float)):
             return symbolic.number(target)
         if isinstance(target, se.Basic):
@@ -366,7 +376,7 @@ class Flattener:
 
     # ------------------------------------------------------------ equations
 
-    def _equation(self, eq, scope: _Scope, initial: bool, sink: list | None = None) -> None:
+    def _equation(self, eq, scope: Scope, initial: bool, sink: list | None = None) -> None:
         """Expand one equation into `sink` (default: the model's equations or initial equations)."""
         target = sink if sink is not None else (self.initial if initial else self.equations)
         kind = OriginKind.INITIAL if initial else OriginKind.COMPONENT
@@ -390,7 +400,7 @@ class Flattener:
         elif isinstance(eq, ast.CallEquation):
             self._call_equation(eq, scope)
 
-    def _simple(self, eq: ast.SimpleEquation, scope: _Scope, target: list, kind: OriginKind) -> None:
+    def _simple(self, eq: ast.SimpleEquation, scope: Scope, target: list, kind: OriginKind) -> None:
         if isinstance(eq.lhs, ast.OutputTuple):
             self._multi_output(eq, scope, target, kind)
             return
@@ -400,7 +410,7 @@ class Flattener:
             left, right = symbolic.as_number(left), symbolic.as_number(right)
             target.append(FlatEquation(left - right, origin, eq.span, f"{left} = {right}", lhs=left, rhs=right))
 
-    def _multi_output(self, eq: ast.SimpleEquation, scope: _Scope, target: list, kind: OriginKind) -> None:
+    def _multi_output(self, eq: ast.SimpleEquation, scope: Scope, target: list, kind: OriginKind) -> None:
         """`(a, , c) = f(x)`: each listed output of the call equals its slot (MLS 8.3.1)."""
         outputs = self.call_outputs(eq.rhs, scope, len(eq.lhs.elements), eq.span)
         origin = Origin(kind, scope.path)
@@ -411,7 +421,7 @@ class Flattener:
                 left, right = symbolic.as_number(left), symbolic.as_number(right)
                 target.append(FlatEquation(left - right, origin, eq.span, f"{left} = {right}", lhs=left, rhs=right))
 
-    def call_outputs(self, node, scope: _Scope, wanted: int, span) -> list:
+    def call_outputs(self, node, scope: Scope, wanted: int, span) -> list:
         """The first `wanted` outputs of user-function call `node` (the right side of `(a, b) = f(x)`)."""
         if not isinstance(node, ast.Call) or (not node.func.is_global and node.func.dotted in symbolic.BUILTIN_NAMES):
             raise StructuralError("EF105", "the right side of `(a, b) = ...` must be a call of a user function "
@@ -420,9 +430,9 @@ class Flattener:
         named = {n.name: self.convert(n.value, scope) for n in node.named_args}
         return call_outputs(self.builder, node, args, named, scope.lexical, kept=self.kept, wanted=wanted)
 
-    def _for(self, eq, scope: _Scope, body_action) -> None:
+    def _for(self, eq, scope: Scope, body_action) -> None:
         """Unroll a `for` (several indices nest, the first outermost)."""
-        def unroll(indices, current: _Scope):
+        def unroll(indices, current: Scope):
             if not indices:
                 for inner in eq.body:
                     self.guarded(lambda e=inner, s=current: body_action(e, s))
@@ -440,7 +450,7 @@ class Flattener:
 
         unroll(list(eq.indices), scope)
 
-    def _implicit_range(self, index: ast.ForIndex, body, scope: _Scope) -> np.ndarray:
+    def _implicit_range(self, index: ast.ForIndex, body, scope: Scope) -> np.ndarray:
         """`for i loop` ranges over the dimension `i` subscripts in the body (MLS 11.2.2.2); every
         such dimension must have the same size."""
         sizes = {}
@@ -461,7 +471,7 @@ class Flattener:
         self._structural_use = True
         return symbolic.range_values(1, 1, next(iter(sizes)), index.span)
 
-    def _static_condition(self, condition: ast.Expr, scope: _Scope):
+    def _static_condition(self, condition: ast.Expr, scope: Scope):
         """se.true/se.false when the condition is known while flattening, else None."""
         try:
             value = self.tree.evaluate(condition, scope.path, scope.lexical, scope.loop, "this condition")
@@ -472,7 +482,7 @@ class Flattener:
         value = symbolic.as_condition(value, condition.span)
         return value if api.is_boolean_atom(value) else None
 
-    def _if(self, eq: ast.IfEquation, scope: _Scope, initial: bool, target: list, kind, sink) -> None:
+    def _if(self, eq: ast.IfEquation, scope: Scope, initial: bool, target: list, kind, sink) -> None:
         branches = []
         for condition, body in eq.branches:
             known = self._static_condition(condition, scope)
@@ -493,7 +503,7 @@ class Flattener:
             return
         self._dynamic_if(eq, branches, scope, initial, target, kind)
 
-    def _dynamic_if(self, eq, branches, scope: _Scope, initial: bool, target: list, kind) -> None:
+    def _dynamic_if(self, eq, branches, scope: Scope, initial: bool, target: list, kind) -> None:
         """One Piecewise residual per equation position; every branch must have as many (EF005)."""
         collected = []
         for condition, body in branches:
@@ -516,7 +526,7 @@ class Flattener:
 
     # ------------------------------------------------------------ connect, when, calls
 
-    def _connect(self, eq: ast.ConnectEquation, scope: _Scope) -> None:
+    def _connect(self, eq: ast.ConnectEquation, scope: Scope) -> None:
         sides = []
         for ref in (eq.a, eq.b):
             def index_value(sub, end, ref=ref):
@@ -531,7 +541,7 @@ class Flattener:
             text = f"connect({_strip(a.path, scope.path)}, {_strip(b.path, scope.path)})"
             self.connects.append(ConnectRecord(a, b, a_inside, b_inside, scope.path, text, eq.span))
 
-    def _connectors(self, target, ref: ast.ComponentRef, scope: _Scope) -> list[tuple[Instance, bool]]:
+    def _connectors(self, target, ref: ast.ComponentRef, scope: Scope) -> list[tuple[Instance, bool]]:
         """The connector instances a connect side names, each with its inside flag."""
         items = list(target.flat) if isinstance(target, np.ndarray) else [target]
         expanded = []
@@ -549,23 +559,27 @@ class Flattener:
             result.append((item, not outside))
         return result
 
-    def _when(self, eq: ast.WhenEquation, scope: _Scope) -> None:
+    def _when(self, eq: ast.WhenEquation, scope: Scope) -> None:
         from .flat import WhenAction
         branches = []
         for condition_node, body in eq.branches:
-            condition = self.convert(condition_node, scope)
-            if isinstance(condition, np.ndarray):
-                condition = se.Or(*[symbolic.as_condition(c) for c in condition.flat])
-            else:
-                condition = symbolic.as_condition(condition, condition_node.span) \
-                    if symbolic.function_name(condition) is None else condition
+            condition = self.when_condition(condition_node, scope)
             actions: list[WhenAction] = []
             for inner in body:
                 self.guarded(lambda e=inner, a=actions: self._when_body(e, scope, a))
             branches.append((condition, tuple(actions)))
         self.whens.append(FlatWhen(tuple(branches), scope.path, eq.span))
 
-    def _when_body(self, eq, scope: _Scope, actions: list) -> None:
+    def when_condition(self, node: ast.Expr, scope: Scope):
+        """A `when` condition: a Boolean, or a vector of them that fires when any element becomes true."""
+        condition = self.convert(node, scope)
+        if isinstance(condition, np.ndarray):
+            return se.Or(*[symbolic.as_condition(c) for c in condition.flat])
+        if symbolic.function_name(condition) is None:
+            return symbolic.as_condition(condition, node.span)
+        return condition
+
+    def _when_body(self, eq, scope: Scope, actions: list) -> None:
         from .flat import WhenAction
         if isinstance(eq, ast.SimpleEquation):
             targets = self.convert(eq.lhs, scope)
@@ -586,7 +600,7 @@ class Flattener:
             what = {ast.ConnectEquation: "`connect`", ast.WhenEquation: "a nested `when`"}.get(type(eq), "this equation")
             raise StructuralError("EF007", f"{what} is not allowed inside `when` (MLS 8.3.5)", eq.span)
 
-    def _when_if(self, eq: ast.IfEquation, scope: _Scope, actions: list) -> None:
+    def _when_if(self, eq: ast.IfEquation, scope: Scope, actions: list) -> None:
         for condition, body in eq.branches:
             known = self._static_condition(condition, scope)
             if known is None:
@@ -598,7 +612,7 @@ class Flattener:
         for inner in eq.else_body:
             self._when_body(inner, scope, actions)
 
-    def _when_call(self, eq: ast.CallEquation, scope: _Scope, actions: list) -> None:
+    def _when_call(self, eq: ast.CallEquation, scope: Scope, actions: list) -> None:
         from .flat import WhenAction
         name = eq.call.func.dotted
         if name == "reinit":
@@ -617,7 +631,7 @@ class Flattener:
         else:
             raise StructuralError("EF007", f"`{name}(...)` is not allowed inside `when`", eq.span)
 
-    def _call_equation(self, eq: ast.CallEquation, scope: _Scope) -> None:
+    def _call_equation(self, eq: ast.CallEquation, scope: Scope) -> None:
         name = eq.call.func.dotted
         if name in ("reinit", "terminate"):
             raise StructuralError("EF007", f"`{name}` is only allowed inside `when`", eq.span)

@@ -61,20 +61,34 @@ def check_function(builder, cls: ClassRef, table: FunctionTable) -> FlatFunction
     return table.functions[name]
 
 
+def check_statements(builder, lexical: ClassRef, table: FunctionTable, name: str,
+                     variables: list[FunctionVariable], statements) -> FlatFunction:
+    """A FlatFunction called `name` of these variables and statements, names looked up from class
+    `lexical` (the generated function of a model's algorithm section, `compiler/algorithms.py`)."""
+    checker = _Checker(builder, lexical, table, name)
+    checker.variables = {v.name: v for v in variables}
+    body = tuple(checker.statement(s) for s in statements)
+    function = FlatFunction(name, tuple(variables) + tuple(checker.constants.values()), body,
+                            span=statements[0].span if statements else None)
+    table.functions[name] = function
+    return function
+
+
 class _Checker:
     """Checks one function: its variables first, then its statements."""
 
-    def __init__(self, builder, cls: ClassRef, table: FunctionTable) -> None:
+    def __init__(self, builder, cls: ClassRef, table: FunctionTable, name: str | None = None) -> None:
         self.builder = builder
         self.cls = cls
         self.table = table
+        self.name = name or cls.full_name
         self.variables: dict[str, FunctionVariable] = {}
         self.constants: dict[str, FunctionVariable] = {}
         self.iterators: list[str] = []
         self.loops = 0
 
     def placeholder(self) -> FlatFunction:
-        return FlatFunction(self.cls.full_name, tuple(self._declarations()), span=self._span())
+        return FlatFunction(self.name, tuple(self._declarations()), span=self._span())
 
     def _span(self):
         return self.cls.cdef.span if self.cls.cdef is not None else None
@@ -87,7 +101,7 @@ class _Checker:
         info = self.builder.class_info(self.cls)
         body = tuple(self.statement(s) for section, _ in info.algorithms for s in section.statements)
         derivative, no_derivative = self._derivative()
-        return FlatFunction(self.cls.full_name, tuple(checked) + tuple(self.constants.values()), body,
+        return FlatFunction(self.name, tuple(checked) + tuple(self.constants.values()), body,
                             derivative, no_derivative, self._span())
 
     # ------------------------------------------------------------ declarations
@@ -97,7 +111,7 @@ class _Checker:
         for comp, owner, _via in self.builder.class_info(self.cls).components:
             type_cls, base, _mods, prefix, type_dims = self.builder._declared_type(comp, owner)
             if not base.is_builtin:
-                raise StructuralError("EF107", f"`{comp.name}` of function `{self.cls.full_name}` has type "
+                raise StructuralError("EF107", f"`{comp.name}` of function `{self.name}` has type "
                                       f"`{type_cls.full_name}`: only Real, Integer, Boolean and String variables "
                                       "are supported in functions", comp.span)
             role = comp.prefix.causality or prefix.causality or "protected"
@@ -152,7 +166,7 @@ class _Checker:
         if variable is None or len(ref.parts) > 1:
             return self.expr(ref)  # reports the unknown name
         if variable.role == "input":
-            raise StructuralError("EF107", f"`{name}` is an input of `{self.cls.full_name}` and cannot be "
+            raise StructuralError("EF107", f"`{name}` is an input of `{self.name}` and cannot be "
                                   "assigned (MLS 12.2)", ref.span)
         return self.expr(ref)
 
@@ -228,7 +242,7 @@ class _Checker:
         key = ("." if ref.is_global else "") + bare.dotted
         if key not in self.constants:
             target = self.builder.locate(bare, None, self.cls, {}, None)
-            value = self.builder.value_of_target(target, bare, f"a constant in function `{self.cls.full_name}`")
+            value = self.builder.value_of_target(target, bare, f"a constant in function `{self.name}`")
             self.constants[key] = _constant_variable(key, value, ref.span)
         return ast.ComponentRef((ast.RefPart(key, tuple(self.expr(s) for s in last.subscripts), span=last.span),),
                                 span=ref.span)

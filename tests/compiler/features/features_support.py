@@ -17,3 +17,12 @@ def at_end(result, name: str, shape: tuple[int, ...]) -> np.ndarray:
     for index in np.ndindex(*shape):
         out[index] = result[f"{name}[{','.join(str(i + 1) for i in index)}]"][-1]
     return out
+
+
+def simulate(package: str, model: str):
+    """Simulate `package.model` of models/`package`.mph with its experiment; it must succeed."""
+    import mphlang
+
+    result = mphlang.load(MODELS / f"{package}.mph", f"{package}.{model}").simulate()
+    assert result.status == "success", result.message
+    return result

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from features_support import MODELS, at_end
+from features_support import MODELS, at_end, simulate
 
 import mphlang
 from mphlang.runtime.functions import FunctionError, KeptFunction
@@ -18,15 +18,9 @@ from mphlang.runtime.functions import FunctionError, KeptFunction
 TOL = 1e-6  # the models run at Tolerance = 1e-8
 
 
-def _run(model: str):
-    result = mphlang.load(MODELS / "KeptFunctions.mph", f"KeptFunctions.{model}").simulate()
-    assert result.status == "success", result.message
-    return result
-
-
 @pytest.fixture(scope="module")
 def arrays():
-    return _run("Arrays")
+    return simulate("KeptFunctions", "Arrays")
 
 
 def test_loops_while_return_and_array_results_match_the_closed_form(arrays):
@@ -44,14 +38,14 @@ def test_multi_output_calls_in_equations_and_statements(arrays):
 
 
 def test_the_derivative_annotation_drives_index_reduction():
-    result = _run("Constraint")
+    result = simulate("KeptFunctions", "Constraint")
     t = result.t
     assert result["v"] == pytest.approx(-2 * np.exp(-2 * t), abs=1e-5)
     assert result["y"] == pytest.approx(result["x"] ** 2, abs=1e-9)  # the constraint holds exactly
 
 
 def test_a_kept_function_gives_a_size_while_flattening_and_a_parameter_at_run_time():
-    result = _run("Sizes")
+    result = simulate("KeptFunctions", "Sizes")
     assert result["n"][-1] == 4 and result["g"][-1] == pytest.approx(4.5)
     assert at_end(result, "x", (4,)) == pytest.approx(np.exp(-4.5 * np.arange(1, 5)), abs=1e-7)
 
