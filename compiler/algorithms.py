@@ -256,9 +256,9 @@ class _Execution:
                                               st.span)
             message = self.convert(args[1] if len(args) > 1 else named.get("message", ast.String("")), scope)
             guarded = condition if self.guard == se.true else se.Or(se.Not(self.guard), condition)
-            self.asserts.append(FlatAssert(guarded, str(message), scope.path, st.span))
+            self.asserts.append(FlatAssert(guarded, symbolic.message_value(message), scope.path, st.span))
         elif name == "terminate":
-            message = str(self.convert(args[0], scope)) if args else ""
+            message = symbolic.message_value(self.convert(args[0], scope)) if args else ""
             if self.guard == se.true:
                 raise StructuralError("EF007", "`terminate` outside `when` or `if` would end the simulation "
                                       "at once", st.span)
@@ -345,7 +345,7 @@ class _WhenExecution(_Execution):
             raise StructuralError("EF007", f"`{st.call.func.dotted}` inside an `if` within `when` is not "
                                   "supported", st.span)
         if st.call.func.dotted == "terminate":
-            message = str(self.convert(args[0], scope)) if args else ""
+            message = symbolic.message_value(self.convert(args[0], scope)) if args else ""
             self.terminations.append(WhenAction("terminate", message=message, span=st.span))
             return
         if len(args) != 2:

@@ -38,6 +38,7 @@ from . import symengine_api as api
 from .flat import Variability
 from .parameters import dependency_order, evaluate, numeric_parameters, parameter_values
 from .eventcode import event_source
+from .delaygen import delay_calls, delay_source
 from .funcgen import function_source
 from .events import plan_events, relation_descriptions
 from .pycode import PRELUDE, Printer, UnsupportedExpression
@@ -160,6 +161,7 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
                          relation_descriptions(full, solved) if solved else None)
     offset = len(plan.params)
     functions, calls = function_source(structured.flat.functions, structured.flat.function_calls)
+    calls.update(delay_calls(structured))
     printer = Printer(plan.code, calls, frozen={rel: f"p[{offset + k}]" for k, rel in enumerate(events.frozen)})
     residuals = [eq.residual for eq in structured.equations] + list(plan.links)
     derivatives: dict = {}  # (residual, symbol) -> derivative, from the Jacobian for refine_start
@@ -178,6 +180,7 @@ def _generate(structured: StructuredDAE, explicit: bool) -> CompiledModel:
             _param_update_function(plan, printer),
             event_source(structured, plan, _function, events, calls),
             _relation_values_function(events.frozen, plan, calls),
+            delay_source(structured, plan, _function, printer),
             _metadata(structured, plan, len(events.frozen), outputs[0]),
             MAKE_SYSTEM,
         ]
@@ -626,11 +629,12 @@ def make_system(source=""):
         experiment=dict(meta["experiment"]), state_groups=list(meta["state_groups"]),
         event_indicators=[EventIndicator(d, loc) for d, loc in INDICATOR_INFO],
         indicators=indicators if INDICATOR_INFO else None,
-        asserts=[AssertInfo(m, loc) for m, loc in ASSERT_INFO],
+        asserts=[AssertInfo(m, loc, text) for (m, loc), text in zip(ASSERT_INFO, ASSERT_TEXTS)],
         assert_values=assert_values if ASSERT_INFO else None,
         when_conditions=when_conditions if WHEN_INFO else None, when_actions=list(WHEN_ACTIONS),
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),
         relations=tuple(meta["relations"]), relation_values=relation_values,
+        delays=DELAYS, delay_values=delay_values, delay_limit=delay_limit,
     )
     if simplified_residual is not None:  # the model has homotopy(): its simplified system, same layout
         system.simplified = replace(

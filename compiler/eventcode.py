@@ -20,6 +20,7 @@ from ..lang.diagnostics import error
 from . import symbolic
 from .events import alias_mapping
 from .flat import Variability
+from .funcgen import message_code
 from .pycode import Printer
 from .structure.alias import substitute
 from . import symengine_api as api
@@ -131,7 +132,7 @@ def _actions(branches, plan, printer, structured) -> str:
         reinits, message = [], None
         for j, action in _ordered(branch.actions):
             if action.kind == "terminate":
-                message = action.message
+                message = _substituted(action.message, alias_mapping(structured))
                 continue
             target = _target(action, plan, y_index, states, structured)
             if action.kind == "reinit":  # all reinits see the states before any of them
@@ -139,7 +140,8 @@ def _actions(branches, plan, printer, structured) -> str:
                 reinits.append(f"    {target} = _v{j}")
             else:  # a discrete assignment is seen by the equations of the branch after it
                 lines.append(f"    {target} = {printer.print(se.sympify(action.value))}")
-        lines += reinits + [f"    return np.array(y, dtype=float), np.array(p, dtype=float), {message!r}"]
+        lines += reinits + [f"    return np.array(y, dtype=float), np.array(p, dtype=float), "
+                            f"{message_code(message, printer) if message is not None else None}"]
         blocks.append("\n".join(lines))
         names.append(f"_when_{k}")
     blocks.append(f"WHEN_ACTIONS = [{', '.join(names)}]")
@@ -190,5 +192,28 @@ def _asserts(structured, printer, function_source) -> str:
     asserts = structured.flat.asserts
     mapping = alias_mapping(structured) if asserts else {}
     values = [se.Piecewise((1.0, substitute(a.condition, mapping)), (-1.0, True)) for a in asserts]
-    info = [[a.message, str(a.span) if a.span else ""] for a in asserts]
-    return function_source("assert_values", values, printer) + f"\n\n\nASSERT_INFO = {info!r}"
+    info = [[str(a.message), str(a.span) if a.span else ""] for a in asserts]
+    return "\n\n\n".join([function_source("assert_values", values, printer), f"ASSERT_INFO = {info!r}",
+                           _assert_texts(asserts, printer, mapping)])
+
+
+def _substituted(message, mapping):
+    """A message with the eliminated variables in its `String(x)` values replaced (a str unchanged)."""
+    if not isinstance(message, symbolic.Text):
+        return message
+    return symbolic.Text(tuple(part if isinstance(part, str) else (substitute(se.sympify(part[0]), mapping), part[1])
+                               for part in message.parts))
+
+
+def _assert_texts(asserts, printer, mapping) -> str:
+    """`ASSERT_TEXTS`: per assert, None or (t, y, yp, p, u) -> its message with `String(x)` formatted there."""
+    blocks, names = [], []
+    for k, item in enumerate(asserts):
+        if not isinstance(item.message, symbolic.Text):
+            names.append("None")
+            continue
+        message = _substituted(item.message, mapping)
+        blocks.append("\n".join([f"def _assert_text_{k}(t, y, yp, p, u):", _UNPACK.replace("; pp = pp.tolist()", ""),
+                                 f"    return {message_code(message, printer)}"]))
+        names.append(f"_assert_text_{k}")
+    return "\n\n\n".join(blocks + [f"ASSERT_TEXTS = [{', '.join(names)}]"])

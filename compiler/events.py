@@ -160,13 +160,13 @@ def plan_events(structured, known: set, descriptions: dict | None = None) -> Eve
                        for a in actions]
             sources.append((condition, _where(when.span)))
             branches.append(Branch(clause, condition, tuple(actions), _where(when.span)))
-            samples: list = []
-            _samples(condition, samples)
-            for call in samples:
-                start, interval = call.args[0], call.args[1]
-                time_events.setdefault(("sample", start, interval), TimeEvent(
-                    start, interval, f"sample({symbolic.to_modelica(start)}, {symbolic.to_modelica(interval)})",
-                    _where(when.span)))
+    for expr, where in sources:  # sample() in when conditions and in equations alike (MLS 3.7.5)
+        samples: list = []
+        _samples(expr, samples)
+        for call in samples:
+            start, interval = call.args[0], call.args[1]
+            time_events.setdefault(("sample", start, interval), TimeEvent(
+                start, interval, f"sample({symbolic.to_modelica(start)}, {symbolic.to_modelica(interval)})", where))
     frozen: dict = {}
     for number, (expr, where) in enumerate(sources):
         found: list = []

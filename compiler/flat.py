@@ -166,6 +166,20 @@ class FlatAssert:
 
 
 @dataclass(frozen=True)
+class FlatDelay:
+    """One `delay(expression, delay, max)`: in the equations the application `delay(k, delay, time)` of
+    its index k stands for expression(time - delay) (MLS 3.7.4.1), read from the run-time history."""
+
+    expression: Any
+    """The delayed expression (symengine)."""
+    delay: Any
+    """The delay time (symengine, >= 0)."""
+    max_delay: Any
+    """`dmax`: how far back the history must reach (the delay itself when it is a parameter)."""
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
 class FunctionVariable:
     """An input, output or protected variable of a kept function."""
 
@@ -256,6 +270,8 @@ class FlatModel:
     """User functions kept as code (not inlined), by full name, with the functions they call."""
     function_calls: dict[str, FunctionCall] = field(default_factory=dict)
     """The symengine function name of each call signature of a kept function -> the signature."""
+    delays: tuple[FlatDelay, ...] = ()
+    """The `delay(...)` operators, by the index their applications carry."""
     experiment: dict[str, float] = field(default_factory=dict)
     """From `annotation(experiment(...))`: StartTime, StopTime, Tolerance, Interval."""
     description: str = ""

@@ -62,7 +62,9 @@ from ..lang.source import Span
 from . import arrays, astutil, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
-from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
+from .flat import (
+    FlatAssert, FlatDelay, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability,
+)
 from .algorithms import flatten_algorithm
 from .funcbody import FunctionTable
 from .functions import call_function, call_outputs
@@ -155,6 +157,7 @@ class Flattener:
         self.asserts: list[FlatAssert] = []
         self.kept = FunctionTable()
         """User functions kept as code and their call signatures."""
+        self.delays: list[FlatDelay] = []
         self.connects: list[ConnectRecord] = []
         self.interfaces: list[tuple[Instance, str]] = []
         """(connector or input, path of the component where a connect to it would be written)."""
@@ -181,7 +184,8 @@ class Flattener:
         return FlatModel(
             name=root.cls.full_name, variables=self.variables, equations=tuple(self.equations),
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
-            functions=self.kept.functions, function_calls=self.kept.calls, experiment=self._experiment(root.cls),
+            functions=self.kept.functions, function_calls=self.kept.calls, delays=tuple(self.delays),
+            experiment=self._experiment(root.cls),
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
         )
 
@@ -340,6 +344,8 @@ class Flattener:
             return self._value(target, ref, scope.env)
 
         def call(node: ast.Call, args, named):
+            if not node.func.is_global and node.func.dotted == "delay":
+                return self._delay(node, args)
             return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept)
 
         def structural(node):
@@ -369,6 +375,21 @@ class Flattener:
         if isinstance(target, se.Basic):
             return target
         return self.builder.value_of_target(target, ref, "a constant")
+
+    def _delay(self, node: ast.Call, args: list):
+        """`delay(e, d[, dmax])`: the application `delay(k, d, time)` of the k-th delayed expression (MLS 3.7.4.1)."""
+        if len(args) not in (2, 3) or any(isinstance(a, (np.ndarray, str)) for a in args):
+            raise StructuralError("EF105", "`delay` takes a scalar expression, a delay and optionally the "
+                                  "largest delay: delay(e, d) or delay(e, d, dmax)", node.span)
+        expression, delay = symbolic.as_number(args[0]), symbolic.as_number(args[1])
+        largest = symbolic.as_number(args[2]) if len(args) == 3 else delay
+        if not all(self._is_constant(s) for s in largest.free_symbols):
+            raise StructuralError("EF105", "the largest delay of `delay(e, d, dmax)` must be a parameter "
+                                  "expression (give dmax for a varying delay)", node.span)
+        self.delays.append(FlatDelay(expression, delay, largest, node.span))
+        self._structural_use = True  # each instance has delays of its own: no equation template
+        # `time` as an argument: the value varies with time, though no unknown of now enters it
+        return symbolic.function("delay")(se.Integer(len(self.delays) - 1), delay, symbolic.TIME)
 
     def _is_constant(self, symbol) -> bool:
         node = self.tree.nodes.get(symbol.name)
@@ -625,7 +646,7 @@ class Flattener:
             actions.append(WhenAction("reinit", target.name, value, span=eq.span))
         elif name == "terminate":
             message = self.convert(eq.call.args[0], scope) if eq.call.args else ""
-            actions.append(WhenAction("terminate", message=str(message), span=eq.span))
+            actions.append(WhenAction("terminate", message=symbolic.message_value(message), span=eq.span))
         elif name == "assert":
             self._call_equation(eq, scope)
         else:
@@ -645,7 +666,7 @@ class Flattener:
             raise StructuralError("EF007", "`assert` needs a condition", eq.span)
         condition = symbolic.as_condition(self.convert(condition_node, scope), eq.span)
         message = self.convert(message_node, scope) if message_node is not None else ""
-        self.asserts.append(FlatAssert(condition, str(message), scope.path, eq.span))
+        self.asserts.append(FlatAssert(condition, symbolic.message_value(message), scope.path, eq.span))
 
     # ------------------------------------------------------------ checks and extras
 

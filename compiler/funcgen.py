@@ -62,9 +62,7 @@ def function_name(name: str) -> str:
 
 def function_source(functions: dict[str, FlatFunction], calls: dict[str, FunctionCall]) -> tuple[str, dict]:
     """The generated functions and call sites, and {symengine name: Python callable} for the printer."""
-    if not functions:
-        return "", {}
-    parts = [IMPORTS]
+    parts = [IMPORTS]  # also for messages with String() (`message_code`)
     for function in functions.values():
         parts.append(BodyPrinter(function, functions).source())
     names: dict[str, str] = {}
@@ -75,6 +73,27 @@ def function_source(functions: dict[str, FlatFunction], calls: dict[str, Functio
         for order in range(1, MAX_PARTIAL_ORDER + 1):
             names[key + symbolic.PARTIAL_MARK * order] = f"{target}_d{order}"
     return "\n\n\n".join(parts), names
+
+
+_STRING_OPTIONS = {"significantDigits": "significant_digits", "minimumLength": "minimum_length",
+                   "leftJustified": "left_justified", "format": "format"}
+
+
+def message_code(message, printer) -> str:
+    """Python code of an assert or terminate message: a literal, or a `symbolic.Text` whose `String(x)`
+    parts are formatted from the values where it is evaluated."""
+    if not isinstance(message, symbolic.Text):
+        return repr(str(message))
+    pieces = []
+    for part in message.parts:
+        if isinstance(part, str):
+            pieces.append(repr(part))
+            continue
+        value, options = part
+        extra = "".join(f", {_STRING_OPTIONS[k]}={repr(v) if isinstance(v, str) else printer.print(v)}"
+                        for k, v in options)
+        pieces.append(f"_rt.m_string({printer.print(value)}{extra})")
+    return " + ".join(pieces) or "''"
 
 
 def run_now(functions: dict[str, FlatFunction], name: str, args: list):
@@ -518,9 +537,7 @@ def _sized(function: str):
 
 
 def _string(args, named):
-    options = {"significantDigits": "significant_digits", "minimumLength": "minimum_length",
-               "leftJustified": "left_justified", "format": "format"}
-    extra = "".join(f", {options[k]}={v.code}" for k, v in named.items())
+    extra = "".join(f", {_STRING_OPTIONS[k]}={v.code}" for k, v in named.items())
     return Typed(f"_rt.m_string({args[0].code}{extra})", "String")
 
 

@@ -83,7 +83,8 @@ class Printer:
                  frozen: dict | None = None) -> None:
         self.names = names
         self.calls = calls or {}
-        """Uninterpreted function name -> generated Python function name."""
+        """Uninterpreted function name -> generated Python function name, or a callable
+        (printer, application) -> code."""
         self.frozen = frozen or {}
         """Relation (or `initial()` call) -> code of its value held since the last event (e.g. `p[12]`)."""
 
@@ -183,7 +184,12 @@ class Printer:
         name = expr.get_name()
         if name in TRANSPARENT:
             return self.print(expr.args[TRANSPARENT[name]])
+        if name == "sample":  # true at its instants (time events), false in between (MLS 3.7.5)
+            return f"_sample(t, {', '.join(self.print(a) for a in expr.args)})"
         if name in self.calls:
-            target, args = self.calls[name], ", ".join(self.print(a) for a in expr.args)
+            target = self.calls[name]
+            if callable(target):  # prints the call itself (delay: it reads the expression's table)
+                return target(self, expr)
+            args = ", ".join(self.print(a) for a in expr.args)
             return target.format(args=args) if "{args}" in target else f"{target}({args})"
         raise UnsupportedExpression(f"no code for the function `{name}`")

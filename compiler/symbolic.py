@@ -170,6 +170,9 @@ def time_derivative(expr: se.Basic, constants: Iterable[se.Symbol] = ()) -> se.B
     A set or frozenset is used as it is (no copy: this runs once per equation).
     """
     fixed = constants if isinstance(constants, (set, frozenset)) else set(constants)
+    if hasattr(expr, "args") and api.any_call(expr, lambda node: api.is_call(node, "delay")):
+        raise NotDifferentiable("`delay(...)` in it has no time derivative here (the derivative of a delayed "
+                                "expression is not recorded)")
     total = se.Integer(0)
     for symbol in sorted(free_symbols(expr), key=lambda s: s.name):
         if (symbol in fixed and symbol != TIME) or is_pre(symbol):
@@ -294,6 +297,8 @@ def _rewrite(function, held):
     name = function.get_name() if kind == api.CALL else kind
     if kind == api.CALL and kept_call_parts(name) is not None:
         return _kept_chain(function, held)
+    if name == "delay":  # its value is from the past: no dependence on the current unknowns
+        return _held(function, held)
     if name in TRANSPARENT_FUNCTIONS:
         return args[TRANSPARENT_FUNCTIONS[name]]
     if kind in ("sign", "floor", "ceil") or name in PIECEWISE_CONSTANT_FUNCTIONS:
@@ -458,7 +463,7 @@ _RELATIONS = {
 def _binary(conv: Converter, node: ast.BinaryOp):
     left, right = conv.convert(node.left), conv.convert(node.right)
     op = node.op
-    if isinstance(left, str) or isinstance(right, str):
+    if isinstance(left, (str, Text)) or isinstance(right, (str, Text)):
         return _string_operation(op, left, right, node.span)
     if op in ("and", "or"):
         combine = se.And if op == "and" else se.Or
@@ -488,6 +493,58 @@ def _binary(conv: Converter, node: ast.BinaryOp):
     raise SymbolicError(f"unsupported operator `{op}`", node.span)
 
 
+class Text:
+    """A String whose value is known only at run time (MLS 3.7.1.2): literal pieces and the values
+    `String(x, ...)` formats, joined by `+`. Messages of `assert` and `terminate` hold one."""
+
+    __slots__ = ("parts",)
+
+    def __init__(self, parts: tuple) -> None:
+        self.parts = parts
+        """Each a `str`, or (expression, options) with options the named arguments of String()."""
+
+    @staticmethod
+    def join(left, right):
+        """`left + right` of strings and Texts; a plain str when nothing is left to format."""
+        parts = [p for side in (left, right) for p in (side.parts if isinstance(side, Text) else (side,))]
+        merged: list = []
+        for part in parts:
+            if isinstance(part, str) and merged and isinstance(merged[-1], str):
+                merged[-1] += part
+            else:
+                merged.append(part)
+        return Text(tuple(merged))
+
+    def __str__(self) -> str:
+        """The message as written, each formatted value as `String(x)`."""
+        return "".join(p if isinstance(p, str) else f"{{String({to_modelica(p[0])})}}" for p in self.parts)
+
+
+def message_value(value):
+    """The message of `assert`/`terminate`: a str, or a `Text` with values to format at run time."""
+    return value if isinstance(value, Text) else str(value)
+
+
+STRING_OPTIONS = ("significantDigits", "minimumLength", "leftJustified", "format")
+"""The named arguments of String(x, ...) (MLS 3.7.1.2)."""
+
+
+def string_of(node, args: list, named: dict):
+    """`String(x, significantDigits=6, minimumLength=0, leftJustified=true)` or `String(x, format=...)`:
+    the text of a number known now, else a `Text` formatted at run time."""
+    if len(args) != 1:
+        raise SymbolicError("`String` takes one value and named options", node.span, "EF105")
+    for name in named:
+        if name not in STRING_OPTIONS:
+            raise SymbolicError(f"`String` has no option `{name}` (it has {', '.join(STRING_OPTIONS)})",
+                                node.span, "EF105")
+    value = args[0]
+    if isinstance(value, str):
+        return value
+    options = tuple(sorted((k, v if isinstance(v, str) else as_number(v)) for k, v in named.items()))
+    return Text(((as_number(value), options),))
+
+
 _STRING_RELATIONS = {"==": str.__eq__, "<>": str.__ne__, "<": str.__lt__, "<=": str.__le__, ">": str.__gt__,
                      ">=": str.__ge__}
 
@@ -497,6 +554,8 @@ def _string_operation(op: str, left, right, span):
     both = isinstance(left, str) and isinstance(right, str)
     if op == "+" and both:
         return left + right
+    if op == "+" and all(isinstance(v, (str, Text)) for v in (left, right)):
+        return Text.join(left, right)
     if op in _STRING_RELATIONS and both:
         return se.true if _STRING_RELATIONS[op](left, right) else se.false
     raise SymbolicError(f"`{op}` of a String and {'a String' if isinstance(right, str) else 'a number'}: "
@@ -687,6 +746,7 @@ BUILTIN_NAMES = frozenset(
         "der", "pre", "min", "max", "mod", "rem", "div", "atan2", "sum", "product", "size",
         "ndims", "ones", "zeros", "fill", "identity", "transpose", "cross", "linspace",
         "scalar", "vector", "cat", "diagonal", "outerProduct", "skew", "symmetric", "array",
+        "delay", "String",
     })
 """Every function name `to_symbolic` knows itself (SPEC §1.4)."""
 
@@ -703,6 +763,8 @@ def _call(conv: Converter, node: ast.Call):
         return arrays.reduce_elements(name, _iterated(conv, node.args[0]))
     if name == "der":
         return _der(conv, node)
+    if name in ("delay", "String"):  # the caller registers the delayed expression / keeps the text
+        return _with_caller(conv, node, name)
     if name == "homotopy":
         return _homotopy(conv, node)
     args = [conv.convert(a) for a in node.args]
@@ -727,6 +789,18 @@ _SIZE_ARGUMENTS = {"fill": 1, "ones": 0, "zeros": 0, "identity": 0, "linspace": 
 _REDUCTIONS = ("sum", "product", "min", "max")
 """Built-ins that take an iterator argument, `sum(e for i in r)` (MLS 10.3.4.1)."""
 """Built-ins whose arguments from this position on are sizes, known while flattening."""
+
+
+def _with_caller(conv: Converter, node: ast.Call, name: str):
+    """`delay(e, d[, dmax])` needs the flattening to keep e; `String(x, ...)` formats a known number
+    now and is run-time text (`Text`) otherwise."""
+    args = [conv.convert(a) for a in node.args]
+    named = {n.name: conv.convert(n.value) for n in node.named_args}
+    if name == "String":
+        return string_of(node, args, named)
+    if conv.call is None:
+        raise SymbolicError("`delay` is only allowed in equations", node.span)
+    return conv.call(node, args, named)
 
 
 def _arity(node: ast.Call, args: list, count: int) -> None:

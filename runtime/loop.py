@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from . import delay
 from .base import EVENT_TOL, locate_events
 from .events import EventError, EventHandler
 from .initialization import InitializationError
@@ -67,6 +68,7 @@ class Run:
         self.refining = False  # the solver runs up to a located crossing (see `_refine`)
         self.event_seconds = 0.0
         self.projection: AlgebraicProjection | None = None  # kept while system and p stay (`_projection`)
+        delay.record(system, t0, y0, yp0, self.p, u(t0))
 
     def _bound(self, t: float) -> float:
         """The solver's t_bound: t1, or the float just before the next time event.
@@ -168,6 +170,7 @@ class Run:
             self.t_stopped = t_fail
             return "failed", text
         self._record(dense, t_end)
+        delay.record_step(self.system, dense, solver.t_old, t_end, self.p, self.u)
         if crossing is not None:
             y, yp = self._consistent(dense)(t_end)
             self.switched = crossing[2]
@@ -316,7 +319,10 @@ class Run:
     def _restart(self, system: DAESystem, t, y, yp) -> None:
         self._accumulate_stats()
         self.refined = False
+        if system is not self.system and system.delays is not None and self.system.delays is not None:
+            system.delays.adopt(self.system.delays)
         self.system = system
+        delay.record(system, t, y, yp, self.p, self.u(t))  # the right limit of an event
         self.solver = self.make_solver(system, t, y, yp, self._bound(t), self.p) if t < self.t1 else self.solver
         if t >= self.t1:
             self.solver.status = "finished"
@@ -368,6 +374,9 @@ class Run:
             lo, hi, index = (lo, mid, found) if found is not None else (mid, hi, index)
         info = system.asserts[index] if index < len(system.asserts) else None
         text = info.message if info else f"assert {index}"
+        if info is not None and info.text is not None:  # String(x) in the message: the values at hi
+            y, yp = dense(hi)
+            text = info.text(hi, y, yp, self.p, self.u(hi))
         where = f" ({info.location})" if info and info.location else ""
         return hi, f"error[ER003]: assertion failed at t={hi:.10g}: {text}{where}"
 

@@ -11,6 +11,7 @@ from typing import Callable
 
 import numpy as np
 
+from . import delay
 from .base import DaeSolver
 from .events import EventError, initial_event, initialize_consistently
 from .initialization import InitializationError
@@ -144,6 +145,7 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
     u = input_function(system, inputs)
     grid = output_grid(float(t0), float(t1), interval, points)
     recorder = _Recorder(grid, system.n, p)
+    max_step = min(max_step, delay.start(system, p))
     timings: dict[str, float] = {}
     start = time.perf_counter()
     try:

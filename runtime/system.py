@@ -59,6 +59,8 @@ class AssertInfo:
 
     message: str
     location: str = ""
+    text: Callable | None = None
+    """(t, y, yp, p, u) -> the message with the values at that point (`String(x)` in it), or None."""
 
 
 @dataclass
@@ -145,6 +147,12 @@ class DAESystem:
     consistent_linear: bool = False
     """F is linear in (y' of the differential components, algebraic y) with a constant matrix
     (parameters only): one Newton step makes an output point consistent (`runtime.projection`)."""
+    delays: object = None
+    """`runtime.delay.DelayBuffer` the residual reads `delay(e, d)` from, or None without delays."""
+    delay_values: Callable | None = None
+    """(t, y, yp, p, u) -> the current values of the delayed expressions, to record in `delays`."""
+    delay_limit: Callable | None = None
+    """p -> the smallest constant delay: the longest solver step that keeps delay queries in the past."""
     simplified: DAESystem | None = None
     """The same system with every `homotopy(actual, simplified)` replaced by its simplified
     argument (same y, y', p and rows), or None when the model has no homotopy. Consistent

@@ -233,7 +233,10 @@ def substitution_map(aliases: dict[str, Alias], constants=()) -> dict[se.Symbol,
         mapping[symbol] = value
         for _ in range(2):
             symbol = symbolic.der(symbol)
-            value = _alias_derivative(value, constants)
+            try:
+                value = _alias_derivative(value, constants)
+            except symbolic.NotDifferentiable:
+                break  # (a delay): its derivative stays unknown, an error only where it is used
             mapping[symbol] = value
     return mapping
 
