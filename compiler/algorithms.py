@@ -34,7 +34,7 @@ import symengine as se
 from ..lang import ast
 from . import astutil, symbolic
 from . import symengine_api as api
-from .flat import FlatAssert, FlatEquation, FlatWhen, FunctionCall, FunctionVariable, Origin, OriginKind, WhenAction
+from .flat import FlatEquation, FlatWhen, FunctionCall, FunctionVariable, Origin, OriginKind, WhenAction
 from .funcbody import check_statements
 from .instantiate import Instance, StructuralError
 
@@ -121,7 +121,7 @@ class _Execution:
         self.spans: dict[str, object] = {}
         self.guard = se.true
         """The conditions of the time-varying `if`s around the statement being executed."""
-        self.asserts: list[FlatAssert] = []
+        self.asserts: list = []
         self.whens: list[FlatWhen] = []
 
     def current(self, leaf: Instance):
@@ -174,7 +174,12 @@ class _Execution:
             self.for_statement(st, scope)
         elif isinstance(st, ast.CallStatement):
             self.call(st, scope)
-        elif isinstance(st, (ast.WhileStatement, ast.Break, ast.Return)):
+        elif isinstance(st, ast.Return):
+            raise StructuralError("EF007", "`return` is only allowed in a function (MLS 11.2.6)", st.span)
+        elif isinstance(st, ast.WhileStatement):
+            self.fl.check_condition(st.condition, scope, "while")
+            raise NeedsFunction()
+        elif isinstance(st, ast.Break):
             raise NeedsFunction()
         else:
             raise StructuralError("EF007", "`when` statements must not be nested in other statements "
@@ -205,6 +210,8 @@ class _Execution:
         """A known condition picks its branch; time-varying ones merge the branches into Piecewise values."""
         outcomes, outer_env, outer_guard = [], self.env, self.guard
         for condition_node, body in list(st.branches) + [(None, st.else_body)]:
+            if condition_node is not None:
+                self.fl.check_condition(condition_node, scope, "if")
             self.env, self.guard = outer_env, outer_guard  # every condition sees the values before the `if`
             condition = se.true if condition_node is None else symbolic.as_condition(
                 self.convert(condition_node, scope), condition_node.span)
@@ -245,18 +252,16 @@ class _Execution:
             if err.diagnostic.code in ("EI003", "EI007"):
                 raise NeedsFunction() from None  # a range of variables: run the loop as generated code
             raise
-        return list(values.flat) if isinstance(values, np.ndarray) else [values]
+        if not isinstance(values, np.ndarray):
+            raise StructuralError("EF108", f"the range of `for {index.name}` must be a vector, not a scalar",
+                                  index.range.span)
+        return list(values.flat)
 
     def call(self, st: ast.CallStatement, scope) -> None:
         name = st.call.func.dotted
         args = list(st.call.args)
-        named = {a.name: a.value for a in st.call.named_args}
         if name == "assert":
-            condition = symbolic.as_condition(self.convert(args[0] if args else named["condition"], scope),
-                                              st.span)
-            message = self.convert(args[1] if len(args) > 1 else named.get("message", ast.String("")), scope)
-            guarded = condition if self.guard == se.true else se.Or(se.Not(self.guard), condition)
-            self.asserts.append(FlatAssert(guarded, symbolic.message_value(message), scope.path, st.span))
+            self.asserts.append(self.fl.flat_assert(st.call, scope, st.span, self.guard))
         elif name == "terminate":
             message = symbolic.message_value(self.convert(args[0], scope)) if args else ""
             if self.guard == se.true:
@@ -302,16 +307,17 @@ def _when_statement(fl, st: ast.WhenStatement, scope, targets: set[str]) -> None
     """A `when` statement as a FlatWhen; every branch assigns the union of the branches' variables."""
     branches = []
     for condition_node, body in st.branches:
-        condition = fl.when_condition(condition_node, scope)
         run = _WhenExecution(fl, scope)
         run.block(body, scope)
-        branches.append((condition, run))
+        branches += [(condition, run) for condition in fl.when_conditions(condition_node, scope)]
     assigned = list(dict.fromkeys(path for _, run in branches for path in run.env))
     twice = targets & set(assigned)
     if twice:
         raise StructuralError("EF007", f"`{sorted(twice)[0]}` is assigned in two `when` statements of one "
                               "algorithm", st.span)
     targets.update(assigned)
+    for run in dict.fromkeys(run for _, run in branches):  # a vector condition shares its run
+        fl.asserts += run.asserts
     flat_branches = tuple((condition, run.actions(assigned)) for condition, run in branches)
     fl.whens.append(FlatWhen(flat_branches, scope.path, st.span))
 
@@ -331,8 +337,8 @@ class _WhenExecution(_Execution):
         if isinstance(st, ast.CallStatement) and st.call.func.dotted in ("reinit", "terminate"):
             self._event_call(st, scope)
         elif isinstance(st, (ast.WhileStatement, ast.Break, ast.Return)):
-            raise StructuralError("EF007", "`while`, `break` and `return` inside `when` are not supported",
-                                  st.span)
+            raise StructuralError("EF007", "`while`, `break` and `return` are not supported inside `when` "
+                                  "(`return` only in functions)", st.span)
         elif isinstance(st, ast.IfStatement):
             self.outputs = {**self.outputs, **_outputs(self.fl, [st], scope)}
             super().statement(st, scope)
@@ -362,7 +368,6 @@ class _WhenExecution(_Execution):
         for path in assigned:
             value = self.env.get(path, symbolic.pre(symbolic.var(path)))
             out.append(WhenAction("assign", path, value, span=self.spans.get(path)))
-        self.fl.asserts += self.asserts
         return tuple(out + self.reinits + self.terminations)
 
 

@@ -45,8 +45,8 @@ class EventPrinter(Printer):
     def _call(self, expr) -> str:
         name = expr.get_name()
         args = [self.print(a) for a in expr.args]
-        if name == "sample":
-            return f"_sample(t, {args[0]}, {args[1]})"
+        if name == "sample":  # false during the initialization: `sample(t0, dt)` fires when it ends
+            return f"(_sample(t, {args[0]}, {args[1]}) and not {self.initial})"
         if name == "initial":
             return self.initial
         if name == "terminal":
@@ -189,9 +189,11 @@ def _target(action, plan, y_index, states, structured) -> str:
 
 
 def _asserts(structured, printer, function_source) -> str:
-    asserts = structured.flat.asserts
+    asserts = [a for a in structured.flat.asserts if a.level != "warning"]  # a warning does not stop the run
     mapping = alias_mapping(structured) if asserts else {}
-    values = [se.Piecewise((1.0, substitute(a.condition, mapping)), (-1.0, True)) for a in asserts]
+    # asserts are checked on the solution after the initialization: initial() and terminal() are false
+    after = {symbolic.function("initial")(): se.Integer(0), symbolic.function("terminal")(): se.Integer(0)}
+    values = [se.Piecewise((1.0, substitute(a.condition, mapping).xreplace(after)), (-1.0, True)) for a in asserts]
     info = [[str(a.message), str(a.span) if a.span else ""] for a in asserts]
     return "\n\n\n".join([function_source("assert_values", values, printer), f"ASSERT_INFO = {info!r}",
                            _assert_texts(asserts, printer, mapping)])

@@ -157,12 +157,15 @@ class WhenAction:
 
 @dataclass(frozen=True)
 class FlatAssert:
-    """`assert(condition, message)`, checked during simulation."""
+    """`assert(condition, message, level)`, checked during simulation."""
 
     condition: Any
-    message: str
+    message: Any
+    """A str, or a `symbolic.Text` with `String(x)` values formatted at run time."""
     component: str = ""
     span: Span | None = None
+    level: str = "error"
+    """`error` stops the simulation; `warning` (AssertionLevel.warning) does not (MLS 8.3.7)."""
 
 
 @dataclass(frozen=True)
@@ -235,7 +238,7 @@ class FlatFunction:
             dims = "[" + ", ".join(":" if d is None else print_expr(d) for d in v.dims) + "]" if v.dims else ""
             default = f" = {print_expr(v.default)}" if v.default is not None else ""
             lines.append(f"  {prefix}{v.type_name} {v.name}{dims}{default};")
-        lines += ["algorithm", *print_statements(self.body, 2), f"end {self.name};"]
+        lines += ["algorithm", *print_statements(self.body, 1), f"end {self.name};"]
         return "\n".join(lines)
 
 
@@ -328,7 +331,8 @@ class FlatModel:
              "whens": [{"component", "span", "branches": [{"condition": str,
                         "actions": [{"kind": "assign|reinit|terminate", "target", "value", "message", "span"}]}]}],
              "asserts": [{"condition", "message", "component", "span"}],
-             "functions": [str]}
+             "functions": [str],
+             "delays": [{"expression", "delay", "max_delay", "span"}]}
         """
         import json
 
@@ -416,7 +420,7 @@ def _when_lines(when: FlatWhen) -> list[str]:
             elif action.kind == "reinit":
                 lines.append(f"    reinit({action.target}, {_expr_text(action.value)});")
             else:
-                lines.append(f"    terminate({_quote(action.message)});")
+                lines.append(f"    terminate({_quote(str(action.message))});")
     where = f"  // {when.component or 'top level'}{_where(when.span)}"
     lines.append("  end when;" + where)
     return lines
@@ -424,7 +428,7 @@ def _when_lines(when: FlatWhen) -> list[str]:
 
 def _render_text(model: FlatModel) -> str:
     head = f"class {model.name}" + (f" {_quote(model.description)}" if model.description else "")
-    lines = [head]
+    lines = [f.pretty() for f in model.functions.values()] + [head]
     lines += [f"  {_declaration(v)}" for v in model.variables.values()]
     if model.initial_equations:
         lines.append("initial equation")
@@ -433,8 +437,11 @@ def _render_text(model: FlatModel) -> str:
     lines += [_equation_line(eq) for eq in model.equations]
     for when in model.whens:
         lines += _when_lines(when)
+    for k, item in enumerate(model.delays):
+        lines.append(f"  // delay({k}, ...) = delay({_expr_text(item.expression)}, {_expr_text(item.delay)}, "
+                     f"{_expr_text(item.max_delay)}){_where(item.span)}")
     for item in model.asserts:
-        lines.append(f"  assert({_expr_text(item.condition)}, {_quote(item.message)});  // {item.component or 'top level'}"
+        lines.append(f"  assert({_expr_text(item.condition)}, {_quote(str(item.message))});  // {item.component or 'top level'}"
                      f"{_where(item.span)}")
     if model.experiment:
         settings = ", ".join(f"{k} = {v:g}" for k, v in model.experiment.items())
@@ -493,9 +500,11 @@ def _render_dict(model: FlatModel) -> dict:
         "equations": [_equation_dict(eq) for eq in model.equations],
         "initial_equations": [_equation_dict(eq) for eq in model.initial_equations],
         "whens": [_when_dict(w) for w in model.whens],
-        "asserts": [{"condition": _expr_text(a.condition), "message": a.message, "component": a.component,
+        "asserts": [{"condition": _expr_text(a.condition), "message": str(a.message), "component": a.component,
                      "span": _span_dict(a.span)} for a in model.asserts],
         "functions": sorted(model.functions),
+        "delays": [{"expression": _expr_text(d.expression), "delay": _expr_text(d.delay),
+                    "max_delay": _expr_text(d.max_delay), "span": _span_dict(d.span)} for d in model.delays],
     }
 
 

@@ -47,6 +47,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF105 | a wrong call of a user function |
 | EF106 | array sizes that do not match (operands, constructor elements, an implicit `for` range) |
 | EF107 | a construct a function may not contain (MLS 12.2): `der`, `when`, `time`, assigning an input, ... |
+| EF108 | a condition (`if`, `while`, `assert`, `when`) that is not a Boolean scalar, or a `for` range that is no vector |
 """
 
 from __future__ import annotations
@@ -465,7 +466,8 @@ class Flattener:
                 values = self.tree.evaluate(index.range, current.path, current.lexical, current.loop,
                                             f"the range of `for {index.name}`")
             if not isinstance(values, np.ndarray):
-                values = np.array([values], dtype=object)
+                raise StructuralError("EF108", f"the range of `for {index.name}` must be a vector, not a scalar",
+                                      index.range.span)
             for value in values.flat:
                 unroll(indices[1:], current.with_index(index.name, value))
 
@@ -506,6 +508,7 @@ class Flattener:
     def _if(self, eq: ast.IfEquation, scope: Scope, initial: bool, target: list, kind, sink) -> None:
         branches = []
         for condition, body in eq.branches:
+            self.check_condition(condition, scope, "if")
             known = self._static_condition(condition, scope)
             if known == se.false:
                 continue
@@ -584,28 +587,35 @@ class Flattener:
         from .flat import WhenAction
         branches = []
         for condition_node, body in eq.branches:
-            condition = self.when_condition(condition_node, scope)
+            conditions = self.when_conditions(condition_node, scope)
             actions: list[WhenAction] = []
             for inner in body:
                 self.guarded(lambda e=inner, a=actions: self._when_body(e, scope, a))
-            branches.append((condition, tuple(actions)))
+            branches += [(condition, tuple(actions)) for condition in conditions]
         self.whens.append(FlatWhen(tuple(branches), scope.path, eq.span))
 
-    def when_condition(self, node: ast.Expr, scope: Scope):
-        """A `when` condition: a Boolean, or a vector of them that fires when any element becomes true."""
+    def when_conditions(self, node: ast.Expr, scope: Scope) -> list:
+        """The conditions of a `when` branch: one, or the elements of a vector condition. A vector's
+        branch acts when any element *becomes* true (MLS 8.3.5), so each element is a branch of its
+        own with the same actions; the first that rises acts (the branches of one clause exclude
+        one another)."""
+        self.check_condition(node, scope, "when", vector_ok=True)
         condition = self.convert(node, scope)
         if isinstance(condition, np.ndarray):
-            return se.Or(*[symbolic.as_condition(c) for c in condition.flat])
+            return [symbolic.as_condition(c, node.span) for c in condition.flat]
         if symbolic.function_name(condition) is None:
-            return symbolic.as_condition(condition, node.span)
-        return condition
+            return [symbolic.as_condition(condition, node.span)]
+        return [condition]
 
     def _when_body(self, eq, scope: Scope, actions: list) -> None:
         from .flat import WhenAction
         if isinstance(eq, ast.SimpleEquation):
-            targets = self.convert(eq.lhs, scope)
-            values = self.convert(eq.rhs, scope)
-            pairs = _pairs(targets, values, eq.span)
+            if isinstance(eq.lhs, ast.OutputTuple):  # (a, b) = f(x) in a when: each slot assigned
+                outputs = self.call_outputs(eq.rhs, scope, len(eq.lhs.elements), eq.span)
+                pairs = [pair for slot, value in zip(eq.lhs.elements, outputs) if slot is not None
+                         for pair in _pairs(self.convert(slot, scope), value, eq.span)]
+            else:
+                pairs = _pairs(self.convert(eq.lhs, scope), self.convert(eq.rhs, scope), eq.span)
             for target, value in pairs:
                 if not api.is_symbol(target) or target.name not in self.tree.nodes:
                     raise StructuralError("EF007", "the left side of an equation in `when` must be a variable",
@@ -658,15 +668,60 @@ class Flattener:
             raise StructuralError("EF007", f"`{name}` is only allowed inside `when`", eq.span)
         if name != "assert":
             raise StructuralError("EF007", f"a call to `{name}` is not an equation", eq.span)
-        args = list(eq.call.args)
-        named = {a.name: a.value for a in eq.call.named_args}
+        self.asserts.append(self.flat_assert(eq.call, scope, eq.span))
+
+    def flat_assert(self, call: ast.Call, scope: Scope, span, guard=None) -> FlatAssert:
+        """`assert(condition, message, level)` (positional or named); `guard`: the condition under which
+        it is checked (the `if`s around it in an algorithm)."""
+        args = list(call.args)
+        named = {a.name: a.value for a in call.named_args}
         condition_node = args[0] if args else named.get("condition")
         message_node = args[1] if len(args) > 1 else named.get("message")
+        level_node = args[2] if len(args) > 2 else named.get("level")
         if condition_node is None:
-            raise StructuralError("EF007", "`assert` needs a condition", eq.span)
-        condition = symbolic.as_condition(self.convert(condition_node, scope), eq.span)
+            raise StructuralError("EF007", "`assert` needs a condition", span)
+        self.check_condition(condition_node, scope, "assert")
+        condition = symbolic.as_condition(self.convert(condition_node, scope), span)
+        if guard is not None and guard != se.true:
+            condition = se.Or(se.Not(guard), condition)
         message = self.convert(message_node, scope) if message_node is not None else ""
-        self.asserts.append(FlatAssert(condition, symbolic.message_value(message), scope.path, eq.span))
+        warning = isinstance(level_node, ast.ComponentRef) and level_node.dotted in (
+            "AssertionLevel.warning", "warning")
+        return FlatAssert(condition, symbolic.message_value(message), scope.path, span,
+                          "warning" if warning else "error")
+
+    def check_condition(self, node, scope: Scope, what: str, vector_ok: bool = False) -> None:
+        """EF108 for a condition that is plainly not a Boolean scalar: a number, an arithmetic
+        expression, a Real or Integer variable, an array (MLS 8.3.4, 11.2.4, 8.3.7)."""
+        kind = self._value_kind(node, scope)
+        if kind is None or kind == "Boolean" or (vector_ok and kind == "array"):
+            return
+        shown = "an array" if kind == "array" else f"{'an' if kind[0] in 'AEIOU' else 'a'} {kind}"
+        raise StructuralError("EF108", f"the condition of `{what}` must be a Boolean scalar, not {shown}",
+                              getattr(node, "span", None))
+
+    def _value_kind(self, node, scope: Scope) -> str | None:
+        """`Boolean`, `Real`, `Integer`, `String`, `array`, or None when not plain from the syntax."""
+        if isinstance(node, ast.Number):
+            return "Integer" if node.is_integer else "Real"
+        if isinstance(node, ast.String):
+            return "String"
+        if isinstance(node, (ast.ArrayConstructor, ast.Matrix, ast.Range, ast.Comprehension)):
+            return "array" if not (isinstance(node, ast.Comprehension) and node.bare) else None
+        if isinstance(node, ast.BinaryOp) and node.op not in ("and", "or", "<", "<=", ">", ">=", "==", "<>"):
+            return "Real"
+        if isinstance(node, ast.UnaryOp) and node.op != "not":
+            return "Real"
+        if isinstance(node, ast.ComponentRef) and not any(p.subscripts for p in node.parts):
+            try:
+                target = self.builder.locate(node, scope.path, scope.lexical, scope.loop, None)
+            except (StructuralError, CompileError):
+                return None
+            if isinstance(target, Instance) and target.is_array:
+                return "array"
+            if isinstance(target, Instance) and target.cls.is_builtin:
+                return target.cls.name
+        return None
 
     # ------------------------------------------------------------ checks and extras
 

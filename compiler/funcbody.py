@@ -174,7 +174,7 @@ class _Checker:
         return replace(st, call=self.expr(st.call))
 
     def _IfStatement(self, st: ast.IfStatement):
-        branches = tuple((self.expr(c), self._body(b)) for c, b in st.branches)
+        branches = tuple((self._condition(c, "if"), self._body(b)) for c, b in st.branches)
         return replace(st, branches=branches, else_body=self._body(st.else_body))
 
     def _ForStatement(self, st: ast.ForStatement):
@@ -191,9 +191,30 @@ class _Checker:
     def _WhileStatement(self, st: ast.WhileStatement):
         self.loops += 1
         try:
-            return replace(st, condition=self.expr(st.condition), body=self._body(st.body))
+            return replace(st, condition=self._condition(st.condition, "while"), body=self._body(st.body))
         finally:
             self.loops -= 1
+
+    def _condition(self, node, what: str):
+        """A checked condition; EF108 when it is plainly no Boolean scalar (MLS 11.2.4, 11.2.5)."""
+        kind = self._kind(node)
+        if kind not in (None, "Boolean"):
+            raise StructuralError("EF108", f"the condition of `{what}` must be a Boolean scalar, not "
+                                  f"{'an array' if kind == 'array' else 'a ' + kind}", node.span)
+        return self.expr(node)
+
+    def _kind(self, node) -> str | None:
+        if isinstance(node, ast.Number):
+            return "Integer" if node.is_integer else "Real"
+        if isinstance(node, (ast.ArrayConstructor, ast.Matrix, ast.Range)):
+            return "array"
+        if isinstance(node, ast.BinaryOp) and node.op not in ("and", "or", "<", "<=", ">", ">=", "==", "<>"):
+            return "Real"
+        if isinstance(node, ast.ComponentRef) and len(node.parts) == 1 and not node.parts[0].subscripts:
+            variable = self.variables.get(node.parts[0].name)
+            if variable is not None:
+                return "array" if variable.dims else variable.type_name
+        return None
 
     def _WhenStatement(self, st):
         raise StructuralError("EF107", "`when` is not allowed in a function (MLS 12.2)", st.span)

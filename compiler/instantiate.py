@@ -487,7 +487,7 @@ class Instantiator:
             extra = list(node.children) if node is not None else []
             extra += list(loop)
             raise self.world.unknown(first.name, ref.span, None, lexical, extra)
-        return self._walk_class(found, ref, scope)
+        return self._walk_class(found, ref, scope, index_value)
 
     def _walk(self, target, parts, ref: ast.ComponentRef, index_value):
         """Follow the parts of `ref` below the instance (or array of instances) `target`."""
@@ -539,8 +539,9 @@ class Instantiator:
             out[flat_index] = inst.elements[index]
         return out
 
-    def _walk_class(self, found: Found, ref: ast.ComponentRef, scope: str | None):
-        """A dotted name through classes down to a constant: `Modelica.Constants.pi`."""
+    def _walk_class(self, found: Found, ref: ast.ComponentRef, scope: str | None, index_value=None):
+        """A dotted name through classes down to a constant: `Modelica.Constants.pi`, `Pkg.K[2]`
+        (a subscripted constant is returned as its element's value)."""
         parts = ref.parts
         position = 0
         while found.cls is not None:
@@ -551,10 +552,28 @@ class Instantiator:
             if member is None:
                 raise self.world.unknown(parts[position].name, ref.span, found.cls)
             found = member
-        if position != len(parts) - 1 or parts[position].subscripts:
-            raise StructuralError("EN003", f"only scalar constants of packages can be referenced: `{ref.dotted}`",
+        if position != len(parts) - 1 or (parts[position].subscripts and index_value is None):
+            raise StructuralError("EN003", f"only constants of packages can be referenced: `{ref.dotted}`",
                                   ref.span)
-        return found
+        if not parts[position].subscripts:
+            return found
+        return self._constant_element(self.constant_value(found, ref), parts[position], ref, index_value)
+
+    def _constant_element(self, value, part: ast.RefPart, ref: ast.ComponentRef, index_value):
+        """`K[i]`, `M[:, 2]` of a package constant's value."""
+        if not isinstance(value, np.ndarray) or value.ndim != len(part.subscripts):
+            raise StructuralError("EF102", f"`{ref.dotted}` has {np.ndim(value)} dimension(s), subscripted "
+                                  f"with {len(part.subscripts)}", ref.span)
+        picks = []
+        for sub, size in zip(part.subscripts, value.shape):
+            pick = list(range(1, size + 1)) if isinstance(sub, ast.Colon) else index_value(sub, size)
+            for i in pick if isinstance(pick, list) else [pick]:
+                if not 1 <= i <= size:
+                    raise StructuralError("EF103", f"index {i} out of range 1:{size} for `{ref.dotted}`", ref.span)
+            picks.append(pick)
+        grid = value[np.ix_(*[[i - 1 for i in (p if isinstance(p, list) else [p])] for p in picks])]
+        shape = [len(p) for p in picks if isinstance(p, list)]  # a scalar subscript drops its dimension
+        return grid.reshape(shape) if shape else grid.flat[0]
 
     # ------------------------------------------------------------ evaluation
 

@@ -184,6 +184,8 @@ class Printer:
         name = expr.get_name()
         if name in TRANSPARENT:
             return self.print(expr.args[TRANSPARENT[name]])
+        if name == "terminal":  # true only after the last step, where no equation is evaluated any more
+            return "False"
         if name == "sample":  # true at its instants (time events), false in between (MLS 3.7.5)
             return f"_sample(t, {', '.join(self.print(a) for a in expr.args)})"
         if name in self.calls:

@@ -20,7 +20,9 @@ The initial event (`initial_event`) follows the consistent initialization at
 t0: the conditions are evaluated with `initial()` true against their values
 with it false, so exactly the branches that `initial()` makes true fire
 (`when initial() then ... end when`, Modelica §8.6), with event iteration and
-re-initialization as at any event. In the equations initial() is held like a
+re-initialization as at any event. Then the initialization ends: the branches
+that become true as initial() turns false fire (`when not initial()`, and
+`sample(t0, dt)`, which is false during the initialization). In the equations initial() is held like a
 relation: generated code whose `relation_values` takes the keyword `initial`
 gets True during the initialization and the initial event, and False after it
 (`if initial() then a else b` uses a in the initialization problem only).
@@ -89,6 +91,8 @@ def initial_event(system: DAESystem, t0: float, t1: float, y, yp, p, u):
     message = None
     if takes_initial(system.when_conditions):
         y, yp, p, message = handler.handle(t0, y, yp, p, "initial()", initial=True)
+        if message is None:
+            y, yp, p, message = handler.start(t0, y, yp, p)
     if message is None and takes_initial(system.relation_values):
         after = update_relations(system, t0, y, yp, p, u(t0))
         if not np.array_equal(after, p):
@@ -141,6 +145,16 @@ class EventHandler:
         y, yp, p = self.settle(t, y, yp, p, initial)
         return y, yp, p, message
 
+    def start(self, t: float, y, yp, p) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+        """The event at the end of the initialization: the branches it makes true act, such as
+        `when not initial()` or `when sample(t0, dt)` (MLS 8.6: the conditions during the
+        initialization are their `pre` values). The point is returned as it is when none does."""
+        during = self._conditions(t, y, yp, p, p, initial=True)
+        if not self._fired(self._conditions(t, y, yp, p, p), during):
+            return y, yp, p, None
+        self.conditions = during
+        return self.handle(t, y, yp, p, "the end of the initialization")
+
     def settle(self, t: float, y, yp, p, initial: bool = False):
         """(y, y', p): the algebraic variables and y' re-initialised, until the relations agree."""
         for _ in range(MAX_ITERATIONS):
@@ -175,15 +189,16 @@ class EventHandler:
                          f"variables keep changing after {MAX_ITERATIONS} iterations")
 
     def _fired(self, now: np.ndarray, before: np.ndarray) -> list[int]:
-        """Branches that fire: rising edge, first of its clause only."""
+        """Branches that fire: rising edge, first of its clause only. A branch whose condition stays
+        true fires no more and does not hold back the elsewhen branches after it (MLS 8.3.5: only
+        a when-clause that is activated inactivates the following elsewhen; Compliance suite
+        Algorithms.When.ElseWhenStatement)."""
         fired, taken = [], set()
         for k, info in enumerate(self.system.when_info):
             clause = info["clause"]
             if now[k] and not before[k] and clause not in taken:
                 fired.append(k)
                 taken.add(clause)
-            elif now[k]:
-                taken.add(clause)  # an active earlier branch blocks the elsewhen branches after it
         return fired
 
     def _apply(self, fired, t, y, yp, p, pre_p, initial: bool = False):

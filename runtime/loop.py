@@ -309,6 +309,8 @@ class Run:
         self.p = p
         if self.to_original is None:
             self.recorder.overwrite_last(t, y, yp, p)
+            if t >= self.t1:
+                self.recorder.record_point(t, y, yp, p)
         if message is not None:
             self.t_stopped = float(t)
             return "terminated", f"terminate at t={t:.10g}: {message}"

@@ -113,6 +113,14 @@ class _Recorder:
             k = self.count - 1
             self.y[:, k], self.yp[:, k], self.p[:, k] = y, yp, p
 
+    def record_point(self, t: float, y: np.ndarray, yp: np.ndarray, p: np.ndarray) -> None:
+        """At an event on the next output time (the stop time, where no step follows), record the
+        value after the event there."""
+        if self.count < len(self.grid) and abs(self.grid[self.count] - t) <= 1e-12 * max(1.0, abs(t)):
+            k = self.count
+            self.y[:, k], self.yp[:, k], self.p[:, k] = y, yp, p
+            self.count += 1
+
     def record_step(self, dense, t_new: float, p: np.ndarray | None = None) -> None:
         if self.count >= len(self.grid) or t_new < self.grid[self.count]:
             return  # most steps end before the next output time (the common case, kept cheap)

@@ -163,7 +163,7 @@ def test_top_level_help_lists_every_command_and_no_command_is_a_usage_error(mph)
 
 def test_flatten_json_is_one_json_document_with_the_documented_keys(mph):
     flat = json.loads(mph("flatten", RLC, "--format", "json").stdout)
-    assert sorted(flat) == ["asserts", "description", "equations", "experiment", "functions",
+    assert sorted(flat) == ["asserts", "delays", "description", "equations", "experiment", "functions",
                             "initial_equations", "name", "variables", "whens"]
     assert len(flat["equations"]) == 26 and flat["equations"][0]["origin"]["kind"] == "component"
 

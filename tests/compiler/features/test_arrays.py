@@ -83,3 +83,17 @@ def test_string_parameters_are_known_while_flattening():
 end T;""")
     assert flat.variables["label"].binding == "pump 1"
     assert any(eq.equation_text() == "x = 1" for eq in flat.equations)
+
+
+def test_subscripted_package_constants():
+    flat = flatten(parse("""package P
+  constant Real K[3] = {1, 2, 3};
+  constant Real M[2, 2] = [1, 2; 3, 4];
+  model T
+    Real y = K[2] + M[2, 1];
+    Real z[2] = M[:, 2];
+    Real w[2] = K[2:3];
+  end T;
+end P;""", "<arrays>"), "P.T")
+    texts = {eq.equation_text() for eq in flat.equations}
+    assert {"y = 5", "z[1] = 2", "z[2] = 4", "w[1] = 2", "w[2] = 3"} <= texts

@@ -85,3 +85,28 @@ def test_an_integer_input_has_no_derivative_and_a_failure_is_a_function_error():
     assert kept.partial(0, (2,), 5.0, 7.0, 2.0) == 0.0
     with pytest.raises(FunctionError, match="pick"):
         kept(0, 5.0, 7.0, 3.0)
+
+
+def test_a_multi_output_call_in_a_when_equation():
+    from mphlang.compiler.flatten import flatten
+    from mphlang.lang.parser import parse
+
+    flat = flatten(parse("""model W
+  function qr
+    input Real a;
+    input Real b;
+    output Real q;
+    output Real r;
+  algorithm
+    q := floor(a/b);
+    r := a - q*b;
+  end qr;
+  discrete Real q, r;
+equation
+  when sample(0.25, 0.5) then
+    (q, r) = qr(10*time, 3);
+  end when;
+end W;""", "<when>"))
+    (_, actions), = flat.whens[0].branches
+    assert [(a.target, str(a.value)) for a in actions] == [
+        ("q", "floor((10/3)*time)"), ("r", "10*time - 3*floor((10/3)*time)")]
