@@ -73,6 +73,9 @@ def _outputs(fl, statements, scope, excluded: set[str] = frozenset()) -> dict[st
             if leaf.path in excluded:
                 raise StructuralError("EF007", f"`{leaf.path}` is assigned both inside and outside `when` in one "
                                       "algorithm", ref.span)
+            if leaf.variability in ("parameter", "constant"):
+                raise StructuralError("EF007", f"`{leaf.path}` is a {leaf.variability} and cannot be assigned "
+                                      "in an algorithm", ref.span)
             found.setdefault(leaf.path, leaf)
     return found
 

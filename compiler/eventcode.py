@@ -45,8 +45,8 @@ class EventPrinter(Printer):
     def _call(self, expr) -> str:
         name = expr.get_name()
         args = [self.print(a) for a in expr.args]
-        if name == "sample":  # false during the initialization: `sample(t0, dt)` fires when it ends
-            return f"(_sample(t, {args[0]}, {args[1]}) and not {self.initial})"
+        if name == "sample":
+            return f"_sample(t, {args[0]}, {args[1]})"
         if name == "initial":
             return self.initial
         if name == "terminal":

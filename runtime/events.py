@@ -21,8 +21,7 @@ t0: the conditions are evaluated with `initial()` true against their values
 with it false, so exactly the branches that `initial()` makes true fire
 (`when initial() then ... end when`, Modelica §8.6), with event iteration and
 re-initialization as at any event. Then the initialization ends: the branches
-that become true as initial() turns false fire (`when not initial()`, and
-`sample(t0, dt)`, which is false during the initialization). In the equations initial() is held like a
+that become true as initial() turns false fire (`when not initial()`). In the equations initial() is held like a
 relation: generated code whose `relation_values` takes the keyword `initial`
 gets True during the initialization and the initial event, and False after it
 (`if initial() then a else b` uses a in the initialization problem only).
@@ -147,8 +146,8 @@ class EventHandler:
 
     def start(self, t: float, y, yp, p) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
         """The event at the end of the initialization: the branches it makes true act, such as
-        `when not initial()` or `when sample(t0, dt)` (MLS 8.6: the conditions during the
-        initialization are their `pre` values). The point is returned as it is when none does."""
+        `when not initial()` (MLS 8.6: the conditions during the initialization are their `pre`
+        values). The point is returned as it is when none does."""
         during = self._conditions(t, y, yp, p, p, initial=True)
         if not self._fired(self._conditions(t, y, yp, p, p), during):
             return y, yp, p, None
