@@ -12,12 +12,8 @@ history to keep).
 
 from __future__ import annotations
 
-import symengine as se
-
 from . import symbolic
-from .events import alias_mapping
 from .pycode import Printer
-from .structure.alias import substitute
 
 IMPORT = '''\
 try:
@@ -41,28 +37,25 @@ class DelayCall:
         return f"DELAYS.value({int(k)}, t, {printer.print(delay)}, {current})"
 
 
-def delay_calls(structured) -> dict:
-    """{"delay": DelayCall} for the printers, or {} for a model without delays."""
-    if not structured.flat.delays:
+def delay_calls(ir) -> dict:
+    """{"delay": DelayCall} for the printers of a `solveir.SolveIR`, or {} for a model without delays."""
+    if not ir.delays:
         return {}
-    mapping = alias_mapping(structured)
-    return {"delay": DelayCall([substitute(se.sympify(d.expression), mapping) for d in structured.flat.delays])}
+    return {"delay": DelayCall([d.expression for d in ir.delays])}
 
 
-def delay_source(structured, plan, function_source, printer: Printer) -> str:
+def delay_source(ir, names, function_source, printer: Printer) -> str:
     """`DELAYS`, `delay_values(t, y, yp, p, u)` and `delay_limit(p)` of the generated module."""
-    delays = structured.flat.delays
-    if not delays:
+    if not ir.delays:
         return NONE
     call = printer.calls["delay"]
-    known = {symbolic.var(v.name) for v in plan.params}
-    constant = [d.delay for d in delays if d.delay.free_symbols <= known]
-    horizons = [d.max_delay for d in delays]
-    limit = Printer(lambda name: plan.code(name).replace("p[", "q["))
-    smallest = f"min([{', '.join(limit.print(se.sympify(d)) for d in constant)}], default=inf)"
-    largest = f"max([{', '.join(limit.print(se.sympify(h)) for h in horizons)}], default=0.0)"
+    known = {symbolic.var(q.name) for q in ir.parameters}
+    constant = [d.delay for d in ir.delays if d.delay.free_symbols <= known]
+    limit = Printer(lambda name: names(name).replace("p[", "q["))
+    smallest = f"min([{', '.join(limit.print(d) for d in constant)}], default=inf)"
+    largest = f"max([{', '.join(limit.print(d.max_delay) for d in ir.delays)}], default=0.0)"
     return "\n\n\n".join([
-        IMPORT + f"DELAYS = _DelayBuffer({len(delays)})",
+        IMPORT + f"DELAYS = _DelayBuffer({len(ir.delays)})",
         function_source("delay_values", call.expressions, printer),
         "\n".join(["def delay_limit(p):", "    q = list(p)", f"    return {smallest}, {largest}"]),
     ])

@@ -60,18 +60,20 @@ def function_name(name: str) -> str:
     return "_fn_" + mangle(name)
 
 
-def function_source(functions: dict[str, FlatFunction], calls: dict[str, FunctionCall]) -> tuple[str, dict]:
-    """The generated functions and call sites, and {symengine name: Python callable} for the printer."""
+def function_source(functions, calls) -> tuple[str, dict]:
+    """The generated functions and call sites, and {symengine name: Python callable} for the printer:
+    `functions` the FlatFunctions, `calls` the call signatures (`solveir.KeptCall`) of a SolveIR."""
+    functions = {f.name: f for f in functions}
     parts = [IMPORTS]  # also for messages with String() (`message_code`)
     for function in functions.values():
         parts.append(BodyPrinter(function, functions).source())
     names: dict[str, str] = {}
-    for k, (key, call) in enumerate(calls.items()):
+    for k, call in enumerate(calls):
         target = f"_kept{k}"
         parts.append(_call_site(target, call, functions))
-        names[key] = target
+        names[call.key] = target
         for order in range(1, MAX_PARTIAL_ORDER + 1):
-            names[key + symbolic.PARTIAL_MARK * order] = f"{target}_d{order}"
+            names[call.key + symbolic.PARTIAL_MARK * order] = f"{target}_d{order}"
     return "\n\n\n".join(parts), names
 
 
@@ -79,20 +81,19 @@ _STRING_OPTIONS = {"significantDigits": "significant_digits", "minimumLength": "
                    "leftJustified": "left_justified", "format": "format"}
 
 
-def message_code(message, printer) -> str:
-    """Python code of an assert or terminate message: a literal, or a `symbolic.Text` whose `String(x)`
-    parts are formatted from the values where it is evaluated."""
-    if not isinstance(message, symbolic.Text):
+def message_code(message: str, parts: tuple, printer) -> str:
+    """Python code of an assert or terminate message: the literal `message`, or, when it formats
+    values at run time, its `parts` (`str` and `solveir.Formatted`) formatted where it is evaluated."""
+    if not parts:
         return repr(str(message))
     pieces = []
-    for part in message.parts:
+    for part in parts:
         if isinstance(part, str):
             pieces.append(repr(part))
             continue
-        value, options = part
         extra = "".join(f", {_STRING_OPTIONS[k]}={repr(v) if isinstance(v, str) else printer.print(v)}"
-                        for k, v in options)
-        pieces.append(f"_rt.m_string({printer.print(value)}{extra})")
+                        for k, v in part.options)
+        pieces.append(f"_rt.m_string({printer.print(part.value)}{extra})")
     return " + ".join(pieces) or "''"
 
 
