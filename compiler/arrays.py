@@ -157,6 +157,36 @@ def transpose(a) -> np.ndarray:
     return np.swapaxes(a, 0, 1).copy()
 
 
+def scalar(a):
+    """`scalar(A)`: the only element of an array whose every size is 1 (MLS 10.3.2)."""
+    if not isinstance(a, np.ndarray):
+        return a
+    if a.size != 1:
+        raise ArraySizeError(f"`scalar` needs an array whose every size is 1, got {shape_text(a)}")
+    return a.flat[0]
+
+
+def vector(a) -> np.ndarray:
+    """`vector(A)`: the elements of an array with at most one size above 1 as a vector (MLS 10.3.2)."""
+    if not isinstance(a, np.ndarray):
+        return objects([a])
+    if sum(n > 1 for n in a.shape) > 1:
+        raise ArraySizeError(f"`vector` needs an array with at most one size above 1, got {shape_text(a)}")
+    return objects(list(a.flat))
+
+
+def matrix(a) -> np.ndarray:
+    """`matrix(A)`: the first two dimensions of A, whose other sizes must be 1 (MLS 10.3.2);
+    a scalar is a 1x1 matrix, a vector a column."""
+    if not isinstance(a, np.ndarray):
+        return objects([a], (1, 1))
+    if a.ndim == 1:
+        return a.reshape(a.shape[0], 1)
+    if any(n != 1 for n in a.shape[2:]):
+        raise ArraySizeError(f"`matrix` needs the sizes after the second to be 1, got {shape_text(a)}")
+    return a.reshape(a.shape[:2])
+
+
 def _vector_arg(name: str, value, size: int | None = None):
     if not isinstance(value, np.ndarray) or value.ndim != 1 or (size is not None and len(value) != size):
         wanted = f"a vector of size {size}" if size is not None else "a vector"

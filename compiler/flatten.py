@@ -320,7 +320,7 @@ class Flattener:
         if isinstance(expr, ast.String):
             return expr.value
         value = self.convert(expr, Scope(bound.scope, bound.lexical))
-        return pick_element(value, bound.index, expr.span)
+        return pick_element(value, bound.index, expr.span, bound.shape)
 
     def _binding_equation(self, leaf: Instance, value) -> None:
         if isinstance(value, np.ndarray):

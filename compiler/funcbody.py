@@ -32,7 +32,7 @@ FUNCTION_BUILTINS = frozenset({
     "abs", "sign", "sqrt", "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
     "exp", "log", "log10", "floor", "ceil", "integer", "div", "mod", "rem", "min", "max", "sum", "product",
     "size", "ndims", "zeros", "ones", "fill", "identity", "transpose", "cross", "outerProduct", "diagonal",
-    "skew", "symmetric", "linspace", "cat", "scalar", "vector", "array", "noEvent", "smooth", "homotopy",
+    "skew", "symmetric", "linspace", "cat", "scalar", "vector", "matrix", "array", "noEvent", "smooth", "homotopy",
     "String", "assert", "Integer",
 })
 """The built-ins a kept function may call (compiler/funcgen.py prints each)."""

@@ -569,6 +569,7 @@ _BUILTINS = {
     "cat": lambda a, n: Typed(f"_rt.m_cat({', '.join(x.code for x in a)})", "Real", a[1].ndim),
     "scalar": lambda a, n: Typed(f"np.asarray({a[0].code}).flat[0]", a[0].kind),
     "vector": lambda a, n: Typed(f"np.ravel({a[0].code}).copy()", a[0].kind, 1),
+    "matrix": lambda a, n: Typed(f"_rt.m_to_matrix({a[0].code})", a[0].kind, 2),
     "array": lambda a, n: Typed(f"np.array([{', '.join(x.code for x in a)}], dtype=float)", "Real",
                                 1 + a[0].ndim),
     "noEvent": lambda a, n: a[0],

@@ -42,6 +42,8 @@ class BoundExpr:
     """Class where its class and constant names are looked up."""
     index: tuple[int, ...] = ()
     """1-based element of the expression's array value this binding stands for (`()` = all)."""
+    shape: tuple[int, ...] = ()
+    """The declared sizes `index` runs over: the value's leading sizes must be these (MLS 10.1)."""
 
 
 @dataclass(frozen=True)
@@ -196,6 +198,7 @@ class Instantiator:
         self._infos: dict[int, ClassInfo] = {}
         self._extends_mods: dict[tuple[str, int], Mod] = {}
         self._values: dict[str, object] = {}
+        self._symbolic_leaves = False  # variables read as symbols: only a shape is evaluated (`_shape_value`)
         self._evaluating: list[str] = []
         self._error_keys: set = set()
         self.failed: set[str] = set()
@@ -423,7 +426,7 @@ class Instantiator:
         self.nodes[path] = array
         for index in product(*[range(1, n + 1) for n in dims]):
             element_path = f"{path}[{','.join(map(str, index))}]"
-            element = replace(proto, path=element_path, mod=index_mod(mod, index), children={}, elements={})
+            element = replace(proto, path=element_path, mod=index_mod(mod, index, dims), children={}, elements={})
             array.elements[index] = element
             self.nodes[element_path] = element
         return array
@@ -450,13 +453,27 @@ class Instantiator:
             if mod.binding is None:
                 raise StructuralError("EI004", f"`{comp.name}` has a `:` size but no binding to take it from",
                                       comp.span)
-            value = self.bound_value(mod.binding, f"the size of `{comp.name}`")
+            value = self._shape_value(mod.binding, f"the size of `{comp.name}`")
             shape = value.shape if isinstance(value, np.ndarray) else ()
             if len(shape) < len(dim_exprs):
                 raise StructuralError("EI008", f"the binding of `{comp.name}` has {len(shape)} dimension(s), "
                                       f"the declaration {len(dim_exprs)}", mod.binding.expr.span)
         return tuple(shape[position] if isinstance(e, ast.Colon) else self._size(e, scope, owner, comp.name)
                      for position, e in enumerate(dim_exprs))
+
+    def _shape_value(self, binding: BoundExpr, what: str):
+        """The binding's value, or, when it reads variables, the binding with those variables as
+        symbols: only its shape matters (`Boolean ab[:] = b1 and b2`, MLS 10.1)."""
+        try:
+            return self.bound_value(binding, what)
+        except StructuralError as err:
+            if err.diagnostic.code != "EI003" or self._symbolic_leaves:
+                raise
+        self._symbolic_leaves = True
+        try:
+            return self.bound_value(binding, what)
+        finally:
+            self._symbolic_leaves = False
 
     def _size(self, expr: ast.Expr, scope: str, owner: ClassRef, name: str) -> int:
         value = self.evaluate(expr, scope, owner, {}, f"the size of `{name}`")
@@ -633,6 +650,8 @@ class Instantiator:
         if not leaf.cls.is_builtin:
             raise StructuralError("EI003", f"`{leaf.path}` is not a scalar value ({what})", ref.span)
         if leaf.variability not in ("parameter", "constant"):
+            if self._symbolic_leaves:  # a shape is wanted (`_shape_value`): the variable as a symbol
+                return symbolic.var(leaf.path)
             raise StructuralError(
                 "EI003", f"`{leaf.path}` is not a parameter, but {what} must be known while flattening",
                 ref.span, (Note(f"`{leaf.path}` is declared here", leaf.span),))
@@ -650,7 +669,8 @@ class Instantiator:
                 value = self.bound_value(binding, what)
             finally:
                 self._evaluating.pop()
-        self._values[leaf.path] = value
+        if not self._symbolic_leaves:  # a value over variables is no parameter's value
+            self._values[leaf.path] = value
         return value
 
     def _default_value(self, leaf: Instance, ref, what: str):
@@ -663,7 +683,7 @@ class Instantiator:
     def bound_value(self, binding: BoundExpr, what: str):
         """Evaluate a binding and pick its element (`binding.index`)."""
         value = self.evaluate(binding.expr, binding.scope, binding.lexical, {}, what)
-        return pick_element(value, binding.index, binding.expr.span)
+        return pick_element(value, binding.index, binding.expr.span, binding.shape)
 
     def constant_value(self, found: Found, ref: ast.ComponentRef):
         """The value of a constant declared in a package (Modelica.Constants.pi)."""
@@ -681,12 +701,16 @@ class Instantiator:
         return value
 
 
-def pick_element(value, index: tuple[int, ...], span: Span | None = None):
-    """Element `index` (1-based) of an array value; a scalar stands for every element."""
+def pick_element(value, index: tuple[int, ...], span: Span | None = None, shape: tuple[int, ...] = ()):
+    """Element `index` (1-based) of an array value; a scalar stands for every element. `shape`, when
+    given, the declared sizes the value's leading sizes must equal."""
     if not index or not isinstance(value, np.ndarray):
         return value
     if value.ndim < len(index):
         raise StructuralError("EI008", f"binding has {value.ndim} dimension(s), the declaration {len(index)}", span)
+    if shape and value.shape[:len(shape)] != shape:
+        raise StructuralError("EI008", f"the binding is an array of size {list(value.shape)}, the declaration "
+                              f"{list(shape)} (MLS 10.1)", span)
     try:
         return value[tuple(i - 1 for i in index)]
     except IndexError as err:
@@ -694,14 +718,15 @@ def pick_element(value, index: tuple[int, ...], span: Span | None = None):
                               span) from err
 
 
-def index_mod(mod: Mod, index: tuple[int, ...]) -> Mod:
-    """The modification of one array element: `each` parts as they are, the others subscripted."""
+def index_mod(mod: Mod, index: tuple[int, ...], dims: tuple[int, ...]) -> Mod:
+    """The modification of element `index` of an array of size `dims`: `each` parts as they are,
+    the others subscripted."""
     if mod.empty:
         return mod
     binding = mod.binding
     if binding is not None and not mod.each:
-        binding = replace(binding, index=binding.index + index)
-    children = {k: (c if c.each else index_mod(c, index)) for k, c in mod.children.items()}
+        binding = replace(binding, index=binding.index + index, shape=binding.shape + dims)
+    children = {k: (c if c.each else index_mod(c, index, dims)) for k, c in mod.children.items()}
     return Mod(binding, children, mod.each, mod.final, mod.span)
 
 

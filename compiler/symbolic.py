@@ -575,10 +575,16 @@ def _divide(left, right, span):
 
 
 def _power(left, right, elementwise: bool, span):
+    """`^` and `.^`: of an array operand `^` is the matrix power A^k of a square A and a known
+    integer k >= 0 (MLS 10.6.7); element-wise exponentiation is `.^`."""
+    if not elementwise and isinstance(right, np.ndarray):
+        raise SymbolicError(f"`^` needs a scalar exponent, got {arrays.shape_text(right)}: use `.^` for "
+                            "element-wise exponentiation", span, "EF106")
     if isinstance(left, np.ndarray) and not elementwise:
-        exponent = int(right)
+        exponent = int(right) if api.kind(right) == api.INTEGER else -1
         if left.ndim != 2 or left.shape[0] != left.shape[1] or exponent < 0:
-            raise SymbolicError("`^` of an array needs a square matrix and a non-negative integer", span)
+            raise SymbolicError(f"`^` of an array needs a square matrix and a non-negative integer exponent, "
+                                f"got {arrays.shape_text(left)} ^ {right}", span, "EF106")
         result = np.identity(left.shape[0], dtype=object) * se.Integer(1)
         for _ in range(exponent):
             result = np.dot(result, left)
@@ -745,7 +751,7 @@ BUILTIN_NAMES = frozenset(
     set(_MATH_1) | set(_OPAQUE) | {
         "der", "pre", "min", "max", "mod", "rem", "div", "atan2", "sum", "product", "size",
         "ndims", "ones", "zeros", "fill", "identity", "transpose", "cross", "linspace",
-        "scalar", "vector", "cat", "diagonal", "outerProduct", "skew", "symmetric", "array",
+        "scalar", "vector", "matrix", "cat", "diagonal", "outerProduct", "skew", "symmetric", "array",
         "delay", "String",
     })
 """Every function name `to_symbolic` knows itself (SPEC §1.4)."""
@@ -922,7 +928,11 @@ def _size(node, args):
         raise SymbolicError("`size` needs an array", node.span)
     shape = args[0].shape
     if len(args) == 2:
-        return se.Integer(shape[_int_arg(node, args[1]) - 1])
+        dimension = _int_arg(node, args[1])
+        if not 1 <= dimension <= len(shape):
+            raise SymbolicError(f"`size(A, {dimension})` of {arrays.shape_text(args[0])}: the dimension must be "
+                                f"between 1 and {len(shape)} (MLS 10.3.1)", node.span, "EF106")
+        return se.Integer(shape[dimension - 1])
     out = np.empty(len(shape), dtype=object)
     for i, n in enumerate(shape):
         out[i] = se.Integer(n)
@@ -936,7 +946,14 @@ def _filled(shape, value):
 
 
 def _fill(node, args):
-    return _filled(tuple(_int_arg(node, a) for a in args[1:]), args[0])
+    """fill(s, n1, n2, ...): the n1 x n2 x ... array of s; of an array s, n1 x ... x size(s) (MLS 10.3.3)."""
+    shape = tuple(_int_arg(node, a) for a in args[1:])
+    value = args[0]
+    if not isinstance(value, np.ndarray):
+        return _filled(shape, value)
+    out = np.empty(shape + value.shape, dtype=object)
+    out[...] = value
+    return out
 
 
 def _identity(node, args):
@@ -955,16 +972,6 @@ def _linspace(node, args):
     return out
 
 
-def _scalar(node, args):
-    return args[0].flat[0] if isinstance(args[0], np.ndarray) else args[0]
-
-
-def _vector(node, args):
-    if isinstance(args[0], np.ndarray):
-        return np.array(list(args[0].flat), dtype=object)
-    return _filled((1,), args[0])
-
-
 _ARRAY_AND_BINARY = {
     "pre": lambda node, args: pre_value(args[0], node.span),
     "min": _min_max(se.Min), "max": _min_max(se.Max),
@@ -977,7 +984,9 @@ _ARRAY_AND_BINARY = {
     "fill": _fill, "identity": _identity,
     "transpose": lambda node, args: arrays.transpose(_one(node, args)),
     "cross": lambda node, args: arrays.cross(*_exactly(node, args, 2)),
-    "linspace": _linspace, "scalar": _scalar, "vector": _vector,
+    "linspace": _linspace, "scalar": lambda node, args: arrays.scalar(_one(node, args)),
+    "vector": lambda node, args: arrays.vector(_one(node, args)),
+    "matrix": lambda node, args: arrays.matrix(_one(node, args)),
     "cat": lambda node, args: arrays.cat(_int_arg(node, args[0]) if args else 0, args[1:]),
     "diagonal": lambda node, args: arrays.diagonal(_one(node, args)),
     "outerProduct": lambda node, args: arrays.outer_product(*_exactly(node, args, 2)),

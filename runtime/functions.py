@@ -273,6 +273,16 @@ def m_size(a, dimension=None):
     return int(shape[int(dimension) - 1])
 
 
+def m_to_matrix(a) -> np.ndarray:
+    """`matrix(A)`: the first two dimensions of A, the others of size 1 (MLS 10.3.2)."""
+    a = np.asarray(a)
+    if a.ndim < 2:
+        return a.reshape(-1, 1)
+    if any(n != 1 for n in a.shape[2:]):
+        fail(f"matrix() needs the sizes after the second to be 1, got {list(a.shape)}")
+    return a.reshape(a.shape[:2]).copy()
+
+
 def m_skew(x) -> np.ndarray:
     """`skew(x)`: the matrix with skew(x)*y = cross(x, y)."""
     return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])

@@ -54,6 +54,17 @@ def test_matrix_built_ins_match_numpy(result):
     assert at_end(result, "arr", (2, 2)) == pytest.approx(np.array([[1, 2], [3, 4]]))
 
 
+def test_fill_of_a_vector_logical_arrays_and_dimension_conversions(result):
+    x = np.exp(-np.arange(1, 5) ** 2.0 * result.t[-1])
+    assert at_end(result, "filled", (2, 4)) == pytest.approx(np.vstack([x, x]), abs=TOL)
+    assert at_end(result, "fast", (4,)).tolist() == (x < 0.5).astype(float).tolist()
+    assert not at_end(result, "both", (2, 4)).any()  # b and not b
+    assert at_end(result, "mat", (2, 2)) == pytest.approx(np.array([[1, 2], [3, 4]]))
+    assert at_end(result, "colv", (3, 1)) == pytest.approx(np.array([[1], [2], [3]]))
+    assert at_end(result, "vec", (3,)) == pytest.approx([1, 2, 3])
+    assert result["one"][-1] == pytest.approx(x[0], abs=TOL)
+
+
 def _flat(text: str):
     return flatten(parse(text, "<arrays>"))
 
@@ -97,3 +108,30 @@ def test_subscripted_package_constants():
 end P;""", "<arrays>"), "P.T")
     texts = {eq.equation_text() for eq in flat.equations}
     assert {"y = 5", "z[1] = 2", "z[2] = 4", "w[1] = 2", "w[2] = 3"} <= texts
+
+
+def test_matrix_in_a_kept_function(tmp_path):
+    path = tmp_path / "M.mph"
+    path.write_text("""
+model M
+  function columnSum "the sum of matrix(v), summed in a loop so that it is kept"
+    input Real v[:];
+    output Real s = 0;
+  protected
+    Real m[size(v, 1), 1];
+  algorithm
+    m := matrix(v);
+    for i in 1:size(v, 1) loop
+      s := s + m[i, 1];
+    end for;
+  end columnSum;
+  Real x(start = 1, fixed = true);
+  Real s = columnSum({x, 2*x, 3*x});
+equation
+  der(x) = -x;
+  annotation(experiment(StopTime = 1));
+end M;
+""")
+    result = mphlang.load(path).simulate()
+    assert result.status == "success", result.message
+    assert result["s"][-1] == pytest.approx(6 * np.exp(-1), rel=1e-4)
