@@ -20,6 +20,7 @@ Conventions every stage relies on:
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Callable, Iterable
 
 import symengine as se
@@ -83,6 +84,44 @@ def function(name: str) -> Callable[..., se.Expr]:
     return _FUNCTIONS[name]
 
 
+KEPT_MARK = "#"
+"""Separates a kept function's name from its call signature in the names of its applications."""
+PARTIAL_MARK = "'"
+"""Appended once per order to a kept call's name for its partial derivatives."""
+
+
+def kept_call_key(function_name: str, input_shapes) -> str:
+    """The name of the applications of a kept function called with arguments of these sizes:
+    `f#` for scalars only, `f#3;;2x2` for a vector of 3, a scalar and a 2x2 matrix."""
+    signature = ";".join("x".join(str(n) for n in shape) for shape in input_shapes)
+    return f"{function_name}{KEPT_MARK}{signature if any(input_shapes) else ''}"
+
+
+def kept_call_parts(name: str) -> tuple[str, int] | None:
+    """(key, order of the partial derivative) of the name of a kept call's application, else None.
+
+    `f#3'` is the first partial derivative of key `f#3`: its arguments are (k, j, flat arguments),
+    j the 0-based argument it differentiates by; order r has r such indices after k."""
+    if KEPT_MARK not in name:
+        return None
+    key = name.rstrip(PARTIAL_MARK)
+    return key, len(name) - len(key)
+
+
+def kept_partial(call, index: int):
+    """d call / d (its flat argument `index`): the application of the next-order partial."""
+    key, order = kept_call_parts(call.get_name())
+    leading = 1 + order  # k, then one index per order already taken
+    args = call.args
+    return function(key + PARTIAL_MARK * (order + 1))(*args[:leading], se.Integer(index), *args[leading:])
+
+
+def has_kept_call(expr) -> bool:
+    """Whether `expr` applies a kept function (a parameter binding computed by generated code)."""
+    return isinstance(expr, se.Basic) and api.any_call(
+        expr, lambda node: api.kind(node) == api.CALL and kept_call_parts(node.get_name()) is not None)
+
+
 def function_name(expr: se.Basic) -> str | None:
     """The name of an uninterpreted function application, else None."""
     return api.call_name(expr)
@@ -131,6 +170,9 @@ def time_derivative(expr: se.Basic, constants: Iterable[se.Symbol] = ()) -> se.B
     A set or frozenset is used as it is (no copy: this runs once per equation).
     """
     fixed = constants if isinstance(constants, (set, frozenset)) else set(constants)
+    if hasattr(expr, "args") and api.any_call(expr, lambda node: api.is_call(node, "delay")):
+        raise NotDifferentiable("`delay(...)` in it has no time derivative here (the derivative of a delayed "
+                                "expression is not recorded)")
     moving = [s for s in sorted(free_symbols(expr), key=lambda s: s.name)
               if not ((s in fixed and s != TIME) or is_pre(s))]
     terms = [partial if symbol == TIME else partial * der(symbol)
@@ -160,6 +202,26 @@ def differentiate(expr: se.Basic, symbol: se.Symbol) -> se.Basic:
     rewritten, held = _differentiable_form(expr)
     result = rewritten.diff(symbol)
     return collapse_piecewise(result.xreplace(held) if held else result)
+
+
+def _kept_chain(call, held: dict):
+    """A stand-in for a kept call C = F(k, a) whose derivative is the chain rule
+    sum_j dF/da_j * da_j/ds: C0 + sum_j P_j*(a_j - A_j) with C0, P_j, A_j held (derivative 0)
+    and restored as C, the partial applications and a_j after differentiating."""
+    _, order = kept_call_parts(call.get_name())
+    arguments = call.args[1 + order:]
+    value = _held(call, held)
+    for j, argument in enumerate(arguments):
+        if not free_symbols(argument):
+            continue
+        value += _held(kept_partial(call, j), held) * (argument - _held(argument, held))
+    return value
+
+
+def _held(expr, held: dict):
+    placeholder = se.Dummy(f"held{len(held)}")
+    held[placeholder] = expr
+    return placeholder
 
 
 def partials(expr: se.Basic, symbols) -> list:
@@ -249,6 +311,10 @@ def _rewrite(function, held):
             result = se.Piecewise((result, keep), (other, True))
         return result
     name = function.get_name() if kind == api.CALL else kind
+    if kind == api.CALL and kept_call_parts(name) is not None:
+        return _kept_chain(function, held)
+    if name == "delay":  # its value is from the past: no dependence on the current unknowns
+        return _held(function, held)
     if name in TRANSPARENT_FUNCTIONS:
         return args[TRANSPARENT_FUNCTIONS[name]]
     if kind in ("sign", "floor", "ceil") or name in PIECEWISE_CONSTANT_FUNCTIONS:
@@ -272,6 +338,7 @@ def _rewrite(function, held):
 import numpy as np  # noqa: E402
 
 from ..lang import ast  # noqa: E402
+from . import arrays, astutil  # noqa: E402
 
 
 class SymbolicError(Exception):
@@ -299,11 +366,14 @@ class Converter:
         self.structural = structural
 
     def convert(self, expr: ast.Expr):
-        """The value of `expr`."""
+        """The value of `expr`; a size mismatch is an EF106 located at the innermost operation."""
         handler = _HANDLERS.get(type(expr))
         if handler is None:
             raise SymbolicError("unsupported expression", expr.span)
-        return handler(self, expr)
+        try:
+            return handler(self, expr)
+        except arrays.ArraySizeError as err:
+            raise SymbolicError(str(err), expr.span, "EF106") from None
 
 
 def to_symbolic(expr: ast.Expr, resolve: Resolve, *, call=None, is_constant=None, end=None, structural=None):
@@ -409,13 +479,19 @@ _RELATIONS = {
 def _binary(conv: Converter, node: ast.BinaryOp):
     left, right = conv.convert(node.left), conv.convert(node.right)
     op = node.op
+    if isinstance(left, (str, Text)) or isinstance(right, (str, Text)):
+        return _string_operation(op, left, right, node.span)
     if op in ("and", "or"):
         combine = se.And if op == "and" else se.Or
+        arrays.check_same_shape(op, left, right, scalar_ok=False)
         return _lift(lambda a, b: combine(as_condition(a), as_condition(b)), left, right)
     if op in _RELATIONS:
         relation = _RELATIONS[op]
+        arrays.check_same_shape(op, left, right, scalar_ok=True)
         return _lift(lambda a, b: relation(as_number(a), as_number(b)), left, right)
     left, right = as_number(left), as_number(right)
+    if op in ("+", "-", ".+", ".-", ".*", "./", ".^"):
+        arrays.check_same_shape(op.lstrip("."), left, right, scalar_ok=op.startswith("."))
     if op in ("+", ".+"):
         return left + right
     if op in ("-", ".-"):
@@ -423,12 +499,83 @@ def _binary(conv: Converter, node: ast.BinaryOp):
     if op == ".*":
         return left * right
     if op in ("/", "./"):
+        if op == "/":
+            arrays.divide_check(left, right)
         return _divide(left, right, node.span)
     if op == "*":
-        return _multiply(left, right)
+        return arrays.multiply(left, right)
     if op in ("^", ".^"):
         return _power(left, right, elementwise=op == ".^", span=node.span)
     raise SymbolicError(f"unsupported operator `{op}`", node.span)
+
+
+class Text:
+    """A String whose value is known only at run time (MLS 3.7.1.2): literal pieces and the values
+    `String(x, ...)` formats, joined by `+`. Messages of `assert` and `terminate` hold one."""
+
+    __slots__ = ("parts",)
+
+    def __init__(self, parts: tuple) -> None:
+        self.parts = parts
+        """Each a `str`, or (expression, options) with options the named arguments of String()."""
+
+    @staticmethod
+    def join(left, right):
+        """`left + right` of strings and Texts; a plain str when nothing is left to format."""
+        parts = [p for side in (left, right) for p in (side.parts if isinstance(side, Text) else (side,))]
+        merged: list = []
+        for part in parts:
+            if isinstance(part, str) and merged and isinstance(merged[-1], str):
+                merged[-1] += part
+            else:
+                merged.append(part)
+        return Text(tuple(merged))
+
+    def __str__(self) -> str:
+        """The message as written, each formatted value as `String(x)`."""
+        return "".join(p if isinstance(p, str) else f"{{String({to_modelica(p[0])})}}" for p in self.parts)
+
+
+def message_value(value):
+    """The message of `assert`/`terminate`: a str, or a `Text` with values to format at run time."""
+    return value if isinstance(value, Text) else str(value)
+
+
+STRING_OPTIONS = ("significantDigits", "minimumLength", "leftJustified", "format")
+"""The named arguments of String(x, ...) (MLS 3.7.1.2)."""
+
+
+def string_of(node, args: list, named: dict):
+    """`String(x, significantDigits=6, minimumLength=0, leftJustified=true)` or `String(x, format=...)`:
+    the text of a number known now, else a `Text` formatted at run time."""
+    if len(args) != 1:
+        raise SymbolicError("`String` takes one value and named options", node.span, "EF105")
+    for name in named:
+        if name not in STRING_OPTIONS:
+            raise SymbolicError(f"`String` has no option `{name}` (it has {', '.join(STRING_OPTIONS)})",
+                                node.span, "EF105")
+    value = args[0]
+    if isinstance(value, str):
+        return value
+    options = tuple(sorted((k, v if isinstance(v, str) else as_number(v)) for k, v in named.items()))
+    return Text(((as_number(value), options),))
+
+
+_STRING_RELATIONS = {"==": str.__eq__, "<>": str.__ne__, "<": str.__lt__, "<=": str.__le__, ">": str.__gt__,
+                     ">=": str.__ge__}
+
+
+def _string_operation(op: str, left, right, span):
+    """`+` joins two Strings (MLS 3.4); no other arithmetic takes a String."""
+    both = isinstance(left, str) and isinstance(right, str)
+    if op == "+" and both:
+        return left + right
+    if op == "+" and all(isinstance(v, (str, Text)) for v in (left, right)):
+        return Text.join(left, right)
+    if op in _STRING_RELATIONS and both:
+        return se.true if _STRING_RELATIONS[op](left, right) else se.false
+    raise SymbolicError(f"`{op}` of a String and {'a String' if isinstance(right, str) else 'a number'}: "
+                        "use String(x) to turn a number into text", span)
 
 
 def _lift(fn, left, right):
@@ -443,19 +590,17 @@ def _divide(left, right, span):
     return left / right
 
 
-def _multiply(left, right):
-    """Modelica `*`: scalar product, vector dot, matrix-vector and matrix-matrix products."""
-    if isinstance(left, np.ndarray) and isinstance(right, np.ndarray):
-        product = np.dot(left, right)
-        return product
-    return left * right
-
-
 def _power(left, right, elementwise: bool, span):
+    """`^` and `.^`: of an array operand `^` is the matrix power A^k of a square A and a known
+    integer k >= 0 (MLS 10.6.7); element-wise exponentiation is `.^`."""
+    if not elementwise and isinstance(right, np.ndarray):
+        raise SymbolicError(f"`^` needs a scalar exponent, got {arrays.shape_text(right)}: use `.^` for "
+                            "element-wise exponentiation", span, "EF106")
     if isinstance(left, np.ndarray) and not elementwise:
-        exponent = int(right)
+        exponent = int(right) if api.kind(right) == api.INTEGER else -1
         if left.ndim != 2 or left.shape[0] != left.shape[1] or exponent < 0:
-            raise SymbolicError("`^` of an array needs a square matrix and a non-negative integer", span)
+            raise SymbolicError(f"`^` of an array needs a square matrix and a non-negative integer exponent, "
+                                f"got {arrays.shape_text(left)} ^ {right}", span, "EF106")
         result = np.identity(left.shape[0], dtype=object) * se.Integer(1)
         for _ in range(exponent):
             result = np.dot(result, left)
@@ -507,33 +652,75 @@ def _at(value, index):
 
 
 def _array(conv: Converter, node: ast.ArrayConstructor):
-    elements = [conv.convert(e) for e in node.elements]
-    out = np.empty(len(elements), dtype=object) if not any(
-        isinstance(e, np.ndarray) for e in elements) else None
-    if out is not None:
-        for i, e in enumerate(elements):
-            out[i] = e
-        return out
-    return np.stack([np.asarray(e, dtype=object) for e in elements])
+    return arrays.stack([conv.convert(e) for e in node.elements])
 
 
 def _matrix(conv: Converter, node: ast.Matrix):
-    """`[a, b; c, d]`: each row concatenated along columns, then the rows along rows (Modelica §10.4.1)."""
-    rows = []
-    for row in node.rows:
-        blocks = [_as_2d(conv.convert(e)) for e in row]
-        rows.append(np.concatenate(blocks, axis=1))
-    return np.concatenate(rows, axis=0)
+    """`[a, b; c, d]`: each row concatenated along columns, then the rows along rows (Modelica §10.4.2)."""
+    return arrays.matrix_rows([[conv.convert(e) for e in row] for row in node.rows])
 
 
-def _as_2d(value):
-    if isinstance(value, np.ndarray):
-        if value.ndim == 1:
-            return value.reshape(-1, 1)
-        return value
-    out = np.empty((1, 1), dtype=object)
-    out[0, 0] = value
-    return out
+def _comprehension(conv: Converter, node: ast.Comprehension):
+    """`{e for i in u, j in v}` is `{{e for i in u} for j in v}` (MLS 10.4.1.1): the last iterator
+    is the outermost dimension. Each iterator value is substituted into the rest as a literal."""
+    return arrays.stack(_iterated(conv, node))
+
+
+def _iterated(conv: Converter, node: ast.Comprehension) -> list:
+    """The values of the comprehension's body over its outermost iterator (inner ones nested)."""
+    *inner, outer = node.indices
+    elements = []
+    for value in iterator_values(conv, outer, node.value):
+        literal = astutil.literal(value, outer.span)
+        body = astutil.substitute(node.value, outer.name, literal)
+        if inner:
+            rest = tuple(replace(i, range=astutil.substitute(i.range, outer.name, literal))
+                         if i.range is not None else i for i in inner)
+            elements.append(_comprehension(conv, ast.Comprehension(body, rest, span=node.span)))
+        else:
+            elements.append(conv.convert(body))
+    return elements
+
+
+def iterator_values(conv: Converter, index: ast.ForIndex, body) -> list:
+    """The values an iterator takes: its range converted (parameters evaluated when it must be
+    known), or the range deduced from the subscripts it indexes (`{x[i] for i}`)."""
+    if index.range is None:
+        return list(range_values(1, 1, _implicit_size(conv, index, body), index.span))
+    try:
+        values = conv.convert(index.range)
+    except SymbolicError:
+        if conv.structural is None:
+            raise
+        values = conv.structural(index.range)
+    return list(values.flat) if isinstance(values, np.ndarray) else [values]
+
+
+def _implicit_size(conv: Converter, index: ast.ForIndex, body) -> int:
+    """The size of the dimensions `index` subscripts in `body`; all of them must agree (MLS 10.4.1.1)."""
+    sizes = set()
+    for ref, dimension in astutil.index_uses(body, index.name):
+        value = conv.convert(ref)
+        if not isinstance(value, np.ndarray) or value.ndim <= dimension:
+            raise SymbolicError(f"`{ref.dotted}` has no dimension {dimension + 1} to take the range of "
+                                f"`{index.name}` from", ref.span)
+        sizes.add(value.shape[dimension])
+    if not sizes:
+        raise SymbolicError(f"the iterator `{index.name}` has no range (`in ...`) and indexes no array "
+                            "to take one from", index.span)
+    if len(sizes) > 1:
+        raise SymbolicError(f"the implicit range of `{index.name}` is ambiguous: it indexes dimensions of "
+                            f"sizes {', '.join(map(str, sorted(sizes)))}", index.span, "EF106")
+    return sizes.pop()
+
+
+def _output_tuple(conv: Converter, node: ast.OutputTuple):
+    raise SymbolicError("an output list `(a, b)` may only stand on the left of `= f(...)` or `:= f(...)`",
+                        node.span)
+
+
+def _bound(conv: Converter, node: astutil.Bound):
+    return node.value
 
 
 def _range(conv: Converter, node: ast.Range):
@@ -580,7 +767,8 @@ BUILTIN_NAMES = frozenset(
     set(_MATH_1) | set(_OPAQUE) | {
         "der", "pre", "min", "max", "mod", "rem", "div", "atan2", "sum", "product", "size",
         "ndims", "ones", "zeros", "fill", "identity", "transpose", "cross", "linspace",
-        "scalar", "vector",
+        "scalar", "vector", "matrix", "cat", "diagonal", "outerProduct", "skew", "symmetric", "array",
+        "delay", "String",
     })
 """Every function name `to_symbolic` knows itself (SPEC §1.4)."""
 
@@ -592,8 +780,13 @@ def _call(conv: Converter, node: ast.Call):
             raise SymbolicError(f"unknown function `{name}`", node.span, "EN002")
         named = {n.name: conv.convert(n.value) for n in node.named_args}
         return conv.call(node, [conv.convert(a) for a in node.args], named)
+    if name in _REDUCTIONS and len(node.args) == 1 and isinstance(node.args[0], ast.Comprehension) \
+            and node.args[0].bare:
+        return arrays.reduce_elements(name, _iterated(conv, node.args[0]))
     if name == "der":
         return _der(conv, node)
+    if name in ("delay", "String"):  # the caller registers the delayed expression / keeps the text
+        return _with_caller(conv, node, name)
     if name == "homotopy":
         return _homotopy(conv, node)
     args = [conv.convert(a) for a in node.args]
@@ -609,11 +802,27 @@ def _call(conv: Converter, node: ast.Call):
     if conv.structural is not None and name in _SIZE_ARGUMENTS:
         first = _SIZE_ARGUMENTS[name]
         args = args[:first] + [conv.structural(a) for a in node.args[first:]]
+    elif conv.structural is not None and name == "cat" and args:
+        args = [conv.structural(node.args[0])] + args[1:]
     return _ARRAY_AND_BINARY[name](node, args)
 
 
 _SIZE_ARGUMENTS = {"fill": 1, "ones": 0, "zeros": 0, "identity": 0, "linspace": 2, "size": 1}
+_REDUCTIONS = ("sum", "product", "min", "max")
+"""Built-ins that take an iterator argument, `sum(e for i in r)` (MLS 10.3.4.1)."""
 """Built-ins whose arguments from this position on are sizes, known while flattening."""
+
+
+def _with_caller(conv: Converter, node: ast.Call, name: str):
+    """`delay(e, d[, dmax])` needs the flattening to keep e; `String(x, ...)` formats a known number
+    now and is run-time text (`Text`) otherwise."""
+    args = [conv.convert(a) for a in node.args]
+    named = {n.name: conv.convert(n.value) for n in node.named_args}
+    if name == "String":
+        return string_of(node, args, named)
+    if conv.call is None:
+        raise SymbolicError("`delay` is only allowed in equations", node.span)
+    return conv.call(node, args, named)
 
 
 def _arity(node: ast.Call, args: list, count: int) -> None:
@@ -696,7 +905,7 @@ def _binary_math(fn):
 def _min_max(fn):
     def apply(node, args):
         if len(args) == 1 and isinstance(args[0], np.ndarray):
-            return fn(*list(args[0].flat))
+            return arrays.reduce_elements(node.func.dotted, list(args[0].flat))
         _arity(node, args, 2)
         return _lift(lambda a, b: fn(as_number(a), as_number(b)), args[0], args[1])
     return apply
@@ -735,7 +944,11 @@ def _size(node, args):
         raise SymbolicError("`size` needs an array", node.span)
     shape = args[0].shape
     if len(args) == 2:
-        return se.Integer(shape[_int_arg(node, args[1]) - 1])
+        dimension = _int_arg(node, args[1])
+        if not 1 <= dimension <= len(shape):
+            raise SymbolicError(f"`size(A, {dimension})` of {arrays.shape_text(args[0])}: the dimension must be "
+                                f"between 1 and {len(shape)} (MLS 10.3.1)", node.span, "EF106")
+        return se.Integer(shape[dimension - 1])
     out = np.empty(len(shape), dtype=object)
     for i, n in enumerate(shape):
         out[i] = se.Integer(n)
@@ -749,7 +962,14 @@ def _filled(shape, value):
 
 
 def _fill(node, args):
-    return _filled(tuple(_int_arg(node, a) for a in args[1:]), args[0])
+    """fill(s, n1, n2, ...): the n1 x n2 x ... array of s; of an array s, n1 x ... x size(s) (MLS 10.3.3)."""
+    shape = tuple(_int_arg(node, a) for a in args[1:])
+    value = args[0]
+    if not isinstance(value, np.ndarray):
+        return _filled(shape, value)
+    out = np.empty(shape + value.shape, dtype=object)
+    out[...] = value
+    return out
 
 
 def _identity(node, args):
@@ -760,31 +980,12 @@ def _identity(node, args):
     return out
 
 
-def _cross(node, args):
-    a, b = _array_arg(node, args, 0), _array_arg(node, args, 1)
-    out = np.empty(3, dtype=object)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
 def _linspace(node, args):
     n = _int_arg(node, args[2])
     out = np.empty(n, dtype=object)
     for i in range(n):
         out[i] = args[0] + (args[1] - args[0]) * se.Integer(i) / se.Integer(max(n - 1, 1))
     return out
-
-
-def _scalar(node, args):
-    return args[0].flat[0] if isinstance(args[0], np.ndarray) else args[0]
-
-
-def _vector(node, args):
-    if isinstance(args[0], np.ndarray):
-        return np.array(list(args[0].flat), dtype=object)
-    return _filled((1,), args[0])
 
 
 _ARRAY_AND_BINARY = {
@@ -797,15 +998,34 @@ _ARRAY_AND_BINARY = {
     "ones": lambda node, args: _filled(tuple(_int_arg(node, a) for a in args), se.Integer(1)),
     "zeros": lambda node, args: _filled(tuple(_int_arg(node, a) for a in args), se.Integer(0)),
     "fill": _fill, "identity": _identity,
-    "transpose": lambda node, args: _array_arg(node, args).T.copy(),
-    "cross": _cross, "linspace": _linspace, "scalar": _scalar, "vector": _vector,
+    "transpose": lambda node, args: arrays.transpose(_one(node, args)),
+    "cross": lambda node, args: arrays.cross(*_exactly(node, args, 2)),
+    "linspace": _linspace, "scalar": lambda node, args: arrays.scalar(_one(node, args)),
+    "vector": lambda node, args: arrays.vector(_one(node, args)),
+    "matrix": lambda node, args: arrays.matrix(_one(node, args)),
+    "cat": lambda node, args: arrays.cat(_int_arg(node, args[0]) if args else 0, args[1:]),
+    "diagonal": lambda node, args: arrays.diagonal(_one(node, args)),
+    "outerProduct": lambda node, args: arrays.outer_product(*_exactly(node, args, 2)),
+    "skew": lambda node, args: arrays.skew(_one(node, args)),
+    "symmetric": lambda node, args: arrays.symmetric(_one(node, args)),
+    "array": lambda node, args: arrays.stack(args),
 }
+
+
+def _exactly(node, args, count: int) -> list:
+    _arity(node, args, count)
+    return args
+
+
+def _one(node, args):
+    return _exactly(node, args, 1)[0]
 
 
 _HANDLERS = {
     ast.Number: _number, ast.String: _string, ast.Boolean: _boolean, ast.End: _end,
     ast.ComponentRef: _ref, ast.UnaryOp: _unary, ast.BinaryOp: _binary, ast.IfExpr: _if_expr,
     ast.Call: _call, ast.ArrayConstructor: _array, ast.Matrix: _matrix, ast.Range: _range,
+    ast.Comprehension: _comprehension, ast.OutputTuple: _output_tuple, astutil.Bound: _bound,
 }
 
 
@@ -849,10 +1069,26 @@ def _print(expr) -> tuple[str, int]:
     if kind in _REL_TEXT:
         left, right = expr.args
         return f"{_wrap(left, _PREC_REL + 1)} {_REL_TEXT[kind]} {_wrap(right, _PREC_REL + 1)}", _PREC_REL
+    if kind == api.CALL and kept_call_parts(expr.get_name()) is not None:
+        return _print_kept(expr), _PREC_ATOM
     if kind == api.CALL or kind in api.MATH_FUNCTIONS:
         fname = expr.get_name() if kind == api.CALL else kind
         return f"{fname}({', '.join(_print(a)[0] for a in expr.args)})", _PREC_ATOM
     return str(expr), _PREC_ATOM
+
+
+def _print_kept(expr) -> str:
+    """`f(a, b)` for output element 1 of a kept call, `f(a, b)[k]` for element k of the flattened
+    outputs; a partial derivative as `pder(f(a, b), j)` by its flat argument j (1-based)."""
+    key, order = kept_call_parts(expr.get_name())
+    args = expr.args
+    text = f"{key.split(KEPT_MARK)[0]}({', '.join(_print(a)[0] for a in args[1 + order:])})"
+    element = int(args[0])
+    if element:
+        text += f"[{element + 1}]"
+    for j in args[1:1 + order]:
+        text = f"pder({text}, {int(j) + 1})"
+    return text
 
 
 def _print_number(expr) -> tuple[str, int]:
