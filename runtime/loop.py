@@ -49,6 +49,8 @@ class Run:
         self.totals: dict[str, int] = {}
         self.time_event: tuple[float, str] | None = None
         self.zero_sides: tuple[DAESystem, np.ndarray] | None = None  # see `_zero_sides`
+        system, yp0 = self._start_selection(system, t0, y0, yp0)
+        self.system = system
         self.solver = make_solver(system, t0, y0, yp0, self._bound(t0), self.p)
         self.handler = EventHandler(system, t0, t1, y0, yp0, self.p, u)
         self.g_old = self._indicators(t0, y0, yp0)
@@ -60,6 +62,23 @@ class Run:
         self.refining = False  # the solver runs up to a located crossing (see `_refine`)
         self.event_seconds = 0.0
         self.projection: AlgebraicProjection | None = None  # kept while system and p stay (`_projection`)
+
+    def _start_selection(self, system: DAESystem, t0, y0, yp0) -> tuple[DAESystem, np.ndarray]:
+        """The state sets' choice checked at the consistent start point, before the first step.
+
+        The compiler chooses at the start values, before initialization; the consistent point
+        can make that choice singular (the car axis: at t = 0 the road constraint does not
+        involve yl, so yl must stay a state), and no step would ever be accepted to switch
+        after. A new state w gets y'[w] = y[der(w)], the value its dummy relation holds.
+        """
+        switched = self.selection.check(system, t0, y0, yp0, self.p, self.u(t0))
+        if switched is None:
+            return system, yp0
+        yp0 = np.array(yp0, float)
+        for state_set, dummies in zip(switched.state_sets, switched.selection):
+            states = state_set.pairs[~np.asarray(dummies, bool)]
+            yp0[states[:, 0]] = np.asarray(y0, float)[states[:, 1]]
+        return switched, yp0
 
     def _bound(self, t: float) -> float:
         """The solver's t_bound: t1, or the float just before the next time event.

@@ -237,8 +237,8 @@ class SelectionMonitor:
         matrices = [_set_matrix(e, s, jy) for e, s in zip(_entries(system), system.state_sets)]
         worst = min(quality(s, H, d) for s, H, d in zip(system.state_sets, matrices, system.selection))
         self.steps_since_futile += 1
-        if worst >= SWITCH_RATIO or (worst >= FUTILE_FACTOR * self.futile_quality
-                                     and self.steps_since_futile < FUTILE_STEPS):
+        futile = self.futile_quality > 0 and worst >= FUTILE_FACTOR * self.futile_quality
+        if worst >= SWITCH_RATIO or (futile and self.steps_since_futile < FUTILE_STEPS):
             return None
         selection = tuple(best_choice(s, H) for s, H in zip(system.state_sets, matrices))
         if all(np.array_equal(a, b) for a, b in zip(selection, system.selection)):
