@@ -58,6 +58,7 @@ NEWTON_MAXITER = 6  # simplified Newton iterations per attempt
 MIN_FACTOR = 0.2  # smallest step-size ratio after a rejection
 MAX_FACTOR = 10.0  # largest step-size ratio
 KEEP_FACTOR = 1.2  # an accepted step keeps h and its LU unless the controller asks for this ratio or more
+NOISE_NORM = 1.0  # weighted correction under which a stalled Newton may be at rounding level (`_at_noise_floor`)
 SLOW_RATE = 1e-3  # a converged Newton slower than this asks for a fresh Jacobian
 SPARSE_ABOVE = 80  # sparse Newton matrices larger than this use SuperLU: Radau refactorizes often, and
 # in complex arithmetic; on mass chains dense LAPACK LU lost from n ~ 80 (n = 129: 0.22 s against 0.15 s)
@@ -154,6 +155,8 @@ class Radau(DaeSolver):
             if norm_old is not None:
                 rate = norm / norm_old
                 if rate >= 1 or (k >= 2 and rate ** (NEWTON_MAXITER - k) / (1 - rate) * norm > self.newton_tol):
+                    if self._at_noise_floor(norm, dW, inv_scale):
+                        return True, k + 1, T @ (W + dW), rate
                     return False, k + 1, Z, rate
                 self.faccon = rate / (1 - rate)
             W = W + dW
@@ -162,6 +165,24 @@ class Radau(DaeSolver):
                 return True, k + 1, Z, rate
             norm_old = norm
         return False, NEWTON_MAXITER, Z, rate
+
+    def _at_noise_floor(self, norm: float, dW: np.ndarray, inv_scale: np.ndarray) -> bool:
+        """Whether a stalled iteration has reached the rounding level of the stage equations.
+
+        At tight tolerances the corrections of the algebraic variables that index reduction
+        made functions of y' (accelerations, forces: in the original DAE of index 2 or 3)
+        cannot fall below the rounding error of F amplified by the Newton matrix, which grows
+        like 1/h^k for them (Hairer & Wanner II, sec. VII.4: RADAU5 relaxes their weights by
+        h and h^2 for this). Their corrections then go up and down at that level and the rate
+        estimate is meaningless, while the differential components, which the error test
+        measures, have converged: the iteration is accepted when those corrections are below
+        the Newton tolerance and the whole correction is within the error tolerance (weighted
+        norm below NOISE_NORM). Without it Radau at rtol 1e-10 reduced h to 1e-16 on Andrews'
+        squeezer and on the transistor amplifier.
+        """
+        if norm >= NOISE_NORM or self.error_mask.all():
+            return False
+        return wrms_norm(dW, inv_scale * self.error_mask) < self.newton_tol
 
     def _newton_with_refresh(self, h: float, Z0: np.ndarray, inv_scale: np.ndarray):
         """Collocation solve; on failure with a stale Jacobian, re-evaluate it at (t_n, y_n) once."""
