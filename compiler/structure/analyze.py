@@ -2,6 +2,7 @@
 
 Steps, each a separate module:
 1. `alias.eliminate_aliases` removes `a = +-b` and `a = known`.
+   (`discrete` first removes discrete variables defined by an equation.)
 2. The bipartite equation-variable graph is built over the remaining
    unknowns and their derivative symbols (`graph.BipartiteGraph`); a model
    without a perfect matching once derivatives are merged into their
@@ -27,32 +28,54 @@ from ..flat import FlatModel
 from . import blt, diagnose, dm, dummy, graph, init, pantelides, reassemble, statesets, tearing
 from .alias import eliminate_aliases
 from .discrete import eliminate_discrete_definitions
-from .reassemble import partial_derivative
 from .structured import StructuredDAE
 
 STATE_PRIORITY = {"never": -2, "avoid": -1, "default": 0, "prefer": 1, "always": 2}
 """stateSelect as the integer priority the dummy-derivative selection uses."""
 
 
-def analyze(flat: FlatModel) -> StructuredDAE:
-    """Reduce `flat` to an index-1 DAE with states, dummy derivatives and BLT blocks."""
-    continuous, definitions = eliminate_discrete_definitions(flat)
-    aliases = eliminate_aliases(continuous)
+def analyze(flat: FlatModel, timer=None) -> StructuredDAE:
+    """Reduce `flat` to an index-1 DAE with states, dummy derivatives and BLT blocks.
+
+    `timer(step, fn, *args)`, when given, runs each step (`STEPS`) and returns its value
+    (benchmarks/structure_scaling.py times them so)."""
+    step = timer or _run
+    continuous, definitions = step("discrete", eliminate_discrete_definitions, flat)
+    aliases = step("alias", eliminate_aliases, continuous)
     aliases = replace(aliases, aliases={**definitions, **aliases.aliases})
-    space = reassemble.VariableSpace.build(flat, aliases)
+    space, bigraph = step("graph", _variable_graph, flat, aliases)
+    step("regularity", _check_regular, bigraph, space, continuous, aliases)
+    step("references", diagnose.check_references, continuous, aliases)
     equations = list(aliases.equations)
-    bigraph = space.graph([eq.residual for eq in equations])
-    _check_regular(bigraph, space, continuous)
-    diagnose.check_references(continuous, aliases)
-    try:
-        reduction = pantelides.pantelides(bigraph, list(space.var_to_diff))
-    except pantelides.StructurallySingularError as exc:
-        raise _singular_error(exc, space, equations) from None
-    equations = reassemble.differentiate(equations, reduction, space)
-    values = reassemble.start_point(flat, aliases, space)
+    reduction = step("pantelides", _reduce_index, bigraph, space, equations)
+    equations = step("differentiate", reassemble.differentiate, equations, reduction, space)
+    values = step("start_point", reassemble.start_point, flat, aliases, space)
     priority = [STATE_PRIORITY.get(space.state_select(v), 0) for v in range(len(space.symbols))]
     context = SelectionContext(flat, aliases, space, reduction, tuple(equations), priority)
-    return _with_selection(context, values)
+    return _with_selection(context, values, step=step)
+
+
+STEPS = ("discrete", "alias", "graph", "regularity", "references", "pantelides", "differentiate", "start_point",
+         "dummy_derivatives", "state_sets", "matching", "blt", "tearing", "init_analysis")
+"""The steps of `analyze`, in order, as its `timer` sees them."""
+
+
+def _run(_step: str, fn, *args):
+    return fn(*args)
+
+
+def _variable_graph(flat, aliases):
+    """The variable space of the alias-reduced unknowns and the bipartite graph of the equations."""
+    space = reassemble.VariableSpace.build(flat, aliases)
+    return space, space.graph([eq.residual for eq in aliases.equations])
+
+
+def _reduce_index(bigraph, space, equations):
+    """Pantelides' algorithm, its failure reported in terms of the equations (ES002)."""
+    try:
+        return pantelides.pantelides(bigraph, list(space.var_to_diff))
+    except pantelides.StructurallySingularError as exc:
+        raise _singular_error(exc, space, equations) from None
 
 
 @dataclass(frozen=True)
@@ -67,27 +90,39 @@ class SelectionContext:
     priority: list
 
 
-def _with_selection(context: SelectionContext, values: dict, unless: tuple | None = None) -> StructuredDAE | None:
+def _with_selection(context: SelectionContext, values: dict, unless: tuple | None = None,
+                    step=_run) -> StructuredDAE | None:
     """The index-1 system with dummies chosen by the Jacobian at `values` (symbol -> float);
     None when the dummies chosen are `unless` (the sorting and initial problem are not redone)."""
     flat, aliases, space, reduction, equations = (context.flat, context.aliases, context.space,
                                                   context.reduction, list(context.equations))
-    selection = dummy.select_dummy_derivatives(
-        reduction, jacobian=reassemble.numeric_jacobian(equations, space, values), priority=context.priority)
-    sets = statesets.state_sets(equations, selection.groups, space, dummy._Orders(reduction, context.priority),
-                                _parameters(flat))
-    layout = reassemble.layout(space, reduction, selection, sets)
+    selection, layout = _select(context, values, step)
     if layout.dummy_derivatives == unless:
         return None
-    blocks, torn = _sort_and_tear(equations, layout, space)
-    initial = init.initial_problem(flat, aliases, layout, space)
+    blocks, torn, kinds = _sort_and_tear(equations, layout, step)
+    initial = step("init_analysis", init.initial_problem, flat, aliases, layout, space, equations)
     return StructuredDAE(
         flat=flat, aliases=aliases.aliases, variables=aliases.variables,
         equations=tuple(equations), layout=layout, index=_index(reduction, aliases),
         differentiated=tuple(reassemble.differentiation_report(reduction, equations, aliases)),
         blocks=tuple(blocks), torn=tuple(torn), init=initial,
-        state_groups=tuple(selection.groups), selection_context=context,
+        state_groups=tuple(selection.groups), selection_context=context, block_kinds=tuple(kinds),
     )
+
+
+def _select(context: SelectionContext, values: dict, step=_run):
+    """Dummy derivatives by the numeric Jacobian at `values`, the state sets of the groups the
+    runtime chooses in, and the y/y' layout they give."""
+    selection = step("dummy_derivatives", _dummy_derivatives, context, values)
+    sets = step("state_sets", statesets.state_sets, list(context.equations), selection.groups, context.space,
+                dummy._Orders(context.reduction, context.priority), _parameters(context.flat))
+    return selection, reassemble.layout(context.space, context.reduction, selection, sets)
+
+
+def _dummy_derivatives(context: SelectionContext, values: dict):
+    """Mattsson-Soederlind's choice by the numeric Jacobian of the reduced equations at `values`."""
+    jacobian = reassemble.numeric_jacobian(list(context.equations), context.space, values)
+    return dummy.select_dummy_derivatives(context.reduction, jacobian=jacobian, priority=context.priority)
 
 
 def _parameters(flat: FlatModel) -> frozenset:
@@ -103,32 +138,38 @@ def _index(reduction, aliases) -> int:
     return max(reduction.index, 1 + implicit) if implicit else reduction.index
 
 
-def _check_square(bigraph, space, equations) -> None:
-    """The regularity check for callers without the flat model (benchmarks/measure.py): the
-    Dulmage-Mendelsohn parts of the alias-reduced `equations`, named by their source lines."""
+def _is_regular(base, space) -> bool:
     from .matching import maximum_matching
 
-    base = space.base_graph(bigraph)
-    if base.n_eqs == space.n_base and maximum_matching(base).size == space.n_base:
-        return
+    return base.n_eqs == space.n_base and maximum_matching(base).size == space.n_base
+
+
+def _reduced_singular_error(base, space, equations):
+    """ES001 from the DM parts of the alias-reduced equations (each derivative merged into its variable)."""
     parts = dm.dulmage_mendelsohn(base)
     notes = [Note(f"over-determined: {equations[e].equation_text()} [{equations[e].origin.describe()}]",
                   equations[e].span) for e in parts.over_eqs[:12]]
     free = [space.base_name(v) for v in parts.under_vars]
     if free:
         notes.append(Note("under-determined variables (no equation decides them): " + ", ".join(free[:20])))
-    raise error("ES001", f"the model is structurally singular: {base.n_eqs} equations for {space.n_base} "
-                         "unknowns", None, *notes)
+    return error("ES001", f"the model is structurally singular: {base.n_eqs} equations for {space.n_base} "
+                          "unknowns", None, *notes)
 
 
-def _check_regular(bigraph, space, continuous) -> None:
-    """Each equation must match one unknown, each derivative chain counted once (Pryce's criterion)."""
-    from .matching import maximum_matching
+def _check_regular(bigraph, space, continuous, aliases) -> None:
+    """Each equation must match one unknown, each derivative chain counted once (Pryce's criterion).
 
+    A circuit without ground is often singular twice over: a redundant node law and floating
+    potentials; the missing reference (ES004) explains it best, so it is looked for first. When
+    the flat equations are regular but alias elimination made them singular (a loop of aliases
+    closes into `0 = 0`), the reduced equations are reported.
+    """
     base = space.base_graph(bigraph)
-    if base.n_eqs == space.n_base and maximum_matching(base).size == space.n_base:
+    if _is_regular(base, space):
         return
-    raise diagnose.singular_error(continuous)
+    diagnose.check_references(continuous, aliases)
+    found = diagnose.singular_error(continuous)
+    raise found if found.diagnostics else _reduced_singular_error(base, space, list(aliases.equations))
 
 
 def _singular_error(exc, space, equations):
@@ -152,21 +193,38 @@ def system_matching(equations, layout):
     for e, eq in enumerate(equations):
         incident = sorted(index[s] for s in eq.residual.free_symbols if s in index)
         eq_vars.append(tuple(incident))
-        for v in incident:
-            if reassemble.is_solvable(eq.residual, solve_for[v], index):
-                solvable.add((e, v))
+        coefficients = reassemble.partial_derivatives(eq.residual, [solve_for[v] for v in incident])
+        solvable.update((e, v) for v, coefficient in zip(incident, coefficients)
+                        if reassemble.is_solvable_coefficient(coefficient, index))
     system_graph = graph.BipartiteGraph.from_incidence(len(solve_for), eq_vars, solvable)
     return system_graph, _matching(system_graph, equations, solve_for)
 
 
-def _sort_and_tear(equations, layout, space):
-    """BLT of the index-1 system solved for (algebraics, state derivatives); tear nonlinear loops."""
+def _sort_and_tear(equations, layout, step=_run):
+    """BLT of the index-1 system solved for (algebraics, state derivatives); tear nonlinear loops.
+    Also each block's kind (`StructuredDAE.block_kinds`)."""
     solve_for = layout.solved_symbols()
-    system_graph, matching_ = system_matching(equations, layout)
-    blocks = blt.sort_blt(system_graph, matching_)
-    torn = [tearing.tear(system_graph, block) for block in blocks
-            if len(block.eqs) > 1 and not _linear_block(block, equations, solve_for)]
-    return blocks, torn
+    system_graph, matching_ = step("matching", system_matching, equations, layout)
+    blocks = step("blt", blt.sort_blt, system_graph, matching_)
+    return (blocks, *step("tearing", _tear, system_graph, blocks, equations, solve_for))
+
+
+def _tear(system_graph, blocks, equations, solve_for):
+    """(the tearing of every nonlinear loop, the kind of every block)."""
+    kinds = [block_kind(system_graph, b, equations, solve_for) for b in blocks]
+    return [tearing.tear(system_graph, block) for block, kind in zip(blocks, kinds) if kind == TORN], kinds
+
+
+EXPLICIT, NONLINEAR, LINEAR, TORN = "explicit", "nonlinear", "linear", "torn"
+"""Block kinds: one equation linear in its unknown with a coefficient free of unknowns; one
+equation solved by iteration; a linear system of several equations; a nonlinear loop, torn."""
+
+
+def block_kind(system_graph, block, equations, solve_for) -> str:
+    """The kind of `block` (see EXPLICIT ... TORN)."""
+    if len(block.eqs) == 1:
+        return EXPLICIT if system_graph.is_solvable(block.eqs[0], block.vars[0]) else NONLINEAR
+    return LINEAR if _linear_block(block, equations, solve_for) else TORN
 
 
 def _matching(system_graph, equations, solve_for):
@@ -187,8 +245,7 @@ def _linear_block(block, equations, solve_for) -> bool:
     symbols = {solve_for[v] for v in block.vars}
     for e in block.eqs:
         residual = equations[e].residual
-        for s in residual.free_symbols & symbols:  # an absent unknown has derivative 0
-            if partial_derivative(residual, s).free_symbols & symbols:
-                return False
+        present = sorted(residual.free_symbols & symbols, key=lambda s: s.name)  # an absent unknown: 0
+        if any(d.free_symbols & symbols for d in reassemble.partial_derivatives(residual, present)):
+            return False
     return True
-
