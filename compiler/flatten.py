@@ -40,6 +40,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF008 | the two sides of an equation have different shapes |
 | EF009 | the model is not balanced (equations against unknowns) |
 | EF010 | a component breaking the local balance rule (reported with EF009) |
+| EF011 | an experiment setting that cannot be simulated (StopTime before StartTime, Interval <= 0, too many output points) |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
 | EF103 | an index out of range |
@@ -57,7 +58,7 @@ from ..lang import ast
 from ..lang.memory import gc_paused
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
-from . import symbolic
+from . import experiment, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
@@ -65,7 +66,7 @@ from .functions import call_function
 from .instantiate import (
     ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate, pick_element,
 )
-from .lookup import ClassRef, ClassWorld, closest
+from .lookup import ClassRef, ClassWorld, closest, extends_cycle
 
 
 def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | None = None,
@@ -99,7 +100,12 @@ def choose_model(modules: list[ast.Module], world: ClassWorld, model_name: str |
             _collect_models(world.top[cdef.name] if cdef.name in world.top else None, world, candidates)
     if len(candidates) == 1:
         return candidates[0]
-    names = ", ".join(f"`{c.full_name}`" for c in candidates) or "none"
+    cycle = next((d for d in (extends_cycle(c, world) for c in candidates) if d is not None), None)
+    if cycle is not None:  # a broken class makes the choice moot: report it whichever model was meant
+        raise CompileError([cycle])
+    names = ", ".join(f"`{c.full_name}`" for c in candidates[:10]) or "none"
+    if len(candidates) > 10:
+        names += f" and {len(candidates) - 10} more"
     span = modules[0].span if modules else None
     raise CompileError([Diagnostic(
         "EF001", "cannot choose the model to flatten: " +
@@ -165,13 +171,14 @@ class Flattener:
         self.equations += result.equations
         self._check_inputs(result.unsourced_inputs)
         self._mark_when_targets()
+        settings = self._experiment(root.cls)
         self.errors = self.builder.errors + self.errors
         if self.errors:
             raise CompileError(sorted(_unique(self.errors), key=_location))
         return FlatModel(
             name=root.cls.full_name, variables=self.variables, equations=tuple(self.equations),
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
-            functions=self.functions, experiment=self._experiment(root.cls),
+            functions=self.functions, experiment=settings,
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
         )
 
@@ -615,19 +622,19 @@ class Flattener:
                         self.variables[action.target] = replace(variable, variability=Variability.DISCRETE)
 
     def _experiment(self, cls: ClassRef) -> dict[str, float]:
-        """StartTime, StopTime, Tolerance, Interval from `annotation(experiment(...))`."""
+        """StartTime, StopTime, Tolerance, Interval from `annotation(experiment(...))`, checked (EF011)."""
         body = cls.cdef.body if cls.cdef is not None else None
         annotation = body.annotation if isinstance(body, ast.LongClassBody) else None
         result: dict[str, float] = {}
-        for argument in annotation.arguments if annotation is not None else ():
-            if argument.name != ("experiment",) or argument.modification is None:
-                continue
-            for item in argument.modification.arguments:
-                if item.modification is not None and item.modification.binding is not None:
-                    def read(item=item):
-                        value = self.tree.evaluate(item.modification.binding, "", cls, {}, "the experiment")
-                        result[".".join(item.name)] = float(value)
-                    self.guarded(read)
+        spans: dict[str, Span | None] = {}
+        for name, expr, span in experiment.settings_in(annotation):
+            def read(name=name, expr=expr, span=span):
+                value = self.tree.evaluate(expr, "", cls, {}, "the experiment")
+                spans[name] = span
+                result[name] = experiment.checked_setting(name, value, expr, span)
+            self.guarded(read)
+        for key, message in experiment.annotation_problems(result):
+            self.error("EF011", message, spans.get(key) or (annotation.span if annotation else None))
         return result
 
 

@@ -21,11 +21,12 @@ from itertools import product
 
 import numpy as np
 
-from ..lang import ast
+from ..lang import ast, limits
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
 from . import symbolic
-from .lookup import ClassRef, ClassWorld, Found, closest
+from .containment import SizeBudget, check_nesting
+from .lookup import ClassRef, ClassWorld, Found, closest, extends_too_deep
 
 ATTRIBUTES = ("start", "fixed", "min", "max", "nominal", "unit", "displayUnit", "stateSelect", "quantity")
 """Attributes of the predefined types a modifier may set (Modelica §4.9)."""
@@ -201,6 +202,8 @@ class Instantiator:
         self.failed: set[str] = set()
         self._types: dict[tuple[int, int], tuple] = {}
         """Paths whose instantiation failed (already reported)."""
+        self.budget = SizeBudget(limits.current().elements)
+        """Scalar instances created so far, against the model's element limit."""
 
     # ------------------------------------------------------------ errors
 
@@ -238,6 +241,8 @@ class Instantiator:
         if any(c is cls for c in chain):
             names = " -> ".join(c.full_name for c in chain + (cls,))
             raise CompileError([Diagnostic("EI001", f"extends cycle: {names}", cls.cdef.span)])
+        if len(chain) >= limits.current().extends_depth:
+            raise extends_too_deep(cls, limits.current().extends_depth)
         info = self._collect(cls, chain + (cls,))
         self._infos[id(cls)] = info
         return info
@@ -407,6 +412,7 @@ class Instantiator:
         mod = self.merge_all(mods, comp.name)
         prefix = _merge_prefix(comp.prefix, type_prefix)
         kind = type_cls.restriction if type_cls.restriction != "type" else base.restriction
+        check_nesting(self.nodes, node, comp, base)
         proto = Instance(
             path, base, kind, mod,
             variability=_stronger(node.variability, prefix.variability),
@@ -416,9 +422,11 @@ class Instantiator:
         )
         dim_exprs = tuple(comp.dims) + tuple(comp.type_dims) + type_dims
         if not dim_exprs:
+            self.budget.spend((), comp)
             self.nodes[path] = proto
             return proto
         dims = self._sizes(dim_exprs, node.path, owner, comp, mod)
+        self.budget.spend(dims, comp)
         array = replace(proto, dims=dims, children={}, elements={})
         self.nodes[path] = array
         for index in product(*[range(1, n + 1) for n in dims]):

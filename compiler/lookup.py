@@ -20,7 +20,7 @@ import difflib
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..lang import ast
+from ..lang import ast, limits
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
 from ..library import find_package_file, library_roots
@@ -148,6 +148,8 @@ class ClassWorld:
             return Found(component=element, owner=cls)
         if id(cls) in self._visiting:
             return None  # an extends cycle; instantiation reports it with the chain
+        if len(self._visiting) >= limits.current().extends_depth:
+            raise extends_too_deep(cls, limits.current().extends_depth)
         self._visiting.add(id(cls))
         try:
             for element in self._declared(cls)["#extends"]:
@@ -302,6 +304,41 @@ class ClassWorld:
             if cls is not None:
                 packages.append(cls)
         return packages
+
+
+def extends_cycle(cls: ClassRef, world: ClassWorld) -> Diagnostic | None:
+    """EI001 naming the chain when the `extends` clauses from `cls` come back to a class on the way.
+
+    An iterative depth-first walk (the chains can be as long as the extends limit) that resolves
+    base names quietly: an unknown base is reported later, where it is used.
+    """
+    path: list[ClassRef] = []
+    pending: list[tuple[ClassRef, int]] = [(cls, 0)]
+    done: set[int] = set()
+    while pending:
+        current, depth = pending.pop()
+        del path[depth:]
+        if any(c is current for c in path):
+            names = " -> ".join(c.full_name for c in path[path.index(current):] + [current])
+            return Diagnostic("EI001", f"extends cycle: {names}", current.cdef.span if current.cdef else None)
+        if id(current) in done or depth >= limits.current().extends_depth:
+            continue
+        done.add(id(current))
+        path.append(current)
+        for element in current.elements():
+            if isinstance(element, ast.Extends):
+                base = world.resolve_class_ref(element.base, current.parent or current, quiet=True)
+                if base is not None and base.cdef is not None:
+                    pending.append((base, depth + 1))
+    return None
+
+
+def extends_too_deep(cls: ClassRef, depth: int) -> CompileError:
+    """EI001 for a chain of more than `depth` base classes, at the class where it passed the limit."""
+    return CompileError([Diagnostic(
+        "EI001", f"the `extends` chain through `{cls.full_name}` is more than {depth} classes deep",
+        cls.cdef.span if cls.cdef is not None else None,
+        (Note("MPH_MAX_EXTENDS_DEPTH raises the limit"),))])
 
 
 def closest(name: str, candidates: list[str], count: int = 3) -> list[str]:

@@ -14,6 +14,7 @@ import symengine as se
 
 from ..lang.diagnostics import Note, error
 from . import symbolic
+from . import symengine_api as api
 from .flat import FlatModel, FlatVariable
 
 
@@ -40,16 +41,38 @@ def _symbols(expr) -> set:
 
 
 def parameter_values(flat: FlatModel) -> dict[se.Symbol, float]:
-    """Every parameter and constant at its default, by symbol (NaN for a parameter without value)."""
+    """Every parameter and constant at its default, by symbol (NaN for a parameter without value).
+
+    A binding whose value is no real number at the defaults (`sqrt(q)` with q = -1) is an
+    EI005 error at the parameter; so is a start, nominal, min or max value of a variable.
+    """
     values: dict[se.Symbol, float] = {}
     for p in dependency_order(flat.parameters()):
-        values[symbolic.var(p.name)] = evaluate(p.binding, values, default=float("nan"))
+        values[symbolic.var(p.name)] = _located(p, "value", p.binding, values, float("nan"))
+    for variable in flat.variables.values():
+        for attribute in ("start", "nominal", "min", "max"):
+            _located(variable, attribute, getattr(variable, attribute), values, 0.0)
     return values
 
 
-def evaluate(expr, values: dict, default: float = 0.0) -> float:
-    """`expr` as a float with `values` substituted; `default` for None."""
-    if expr is None:
+def _located(variable: FlatVariable, what: str, expr, values: dict, default: float) -> float:
+    try:
+        return evaluate(expr, values, default, strict=True)
+    except NotReal as exc:
+        raise error("EI005", f"the {what} of `{variable.name}` is not a real number at the parameters' "
+                    f"defaults: {exc}", variable.span) from None
+
+
+class NotReal(ValueError):
+    """A value that is no real number: `sqrt(-1)`, `log(0)`, `asin(2)` (the text says which)."""
+
+
+def evaluate(expr, values: dict, default: float = 0.0, strict: bool = False) -> float:
+    """`expr` as a float with `values` substituted; `default` for None and for what still has symbols.
+
+    A value that is no real number is NaN, or NotReal when `strict`.
+    """
+    if expr is None or isinstance(expr, str):
         return default
     if isinstance(expr, (int, float, bool)):
         return float(expr)
@@ -58,4 +81,11 @@ def evaluate(expr, values: dict, default: float = 0.0) -> float:
     try:
         return float(substituted)
     except (RuntimeError, TypeError, ValueError):
-        return float(se.N(substituted)) if not substituted.free_symbols else default
+        pass
+    if substituted.free_symbols:
+        return default
+    if api.is_real_constant(substituted):
+        return api.real_constant(substituted)
+    if strict:
+        raise NotReal(f"`{symbolic.to_modelica(expr)}` is `{substituted}`")
+    return float("nan")

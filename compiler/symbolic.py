@@ -255,7 +255,8 @@ def _rewrite(function, held):
 
 import numpy as np  # noqa: E402
 
-from ..lang import ast  # noqa: E402
+from ..lang import ast, limits  # noqa: E402
+from ..lang.limits import element_count_text  # noqa: E402
 
 
 class SymbolicError(Exception):
@@ -390,8 +391,28 @@ _RELATIONS = {
 }
 
 
+_CHAINED = frozenset({"+", "-", ".+", ".-", "*", "/", ".*", "./", "and", "or"})
+"""Left-associative operators: `a + b + c ...` is a left spine as long as the chain."""
+
+
 def _binary(conv: Converter, node: ast.BinaryOp):
-    left, right = conv.convert(node.left), conv.convert(node.right)
+    """A binary operation; a chain `t1 + t2 - t3 ...` is walked with a loop along its left spine.
+
+    A generated model easily has a sum of thousands of terms: its tree is that deep, and a
+    recursive descent would exhaust the stack (the parser's nesting limit does not see chains).
+    Operands are still converted left to right.
+    """
+    spine = [node]
+    while isinstance(spine[-1].left, ast.BinaryOp) and spine[-1].left.op in _CHAINED and node.op in _CHAINED:
+        spine.append(spine[-1].left)
+    value = conv.convert(spine[-1].left)
+    for link in reversed(spine):
+        value = _apply_binary(link, value, conv.convert(link.right))
+    return value
+
+
+def _apply_binary(node: ast.BinaryOp, left, right):
+    """`left op right` for the converted operands of `node`."""
     op = node.op
     if op in ("and", "or"):
         combine = se.And if op == "and" else se.Or
@@ -411,8 +432,20 @@ def _binary(conv: Converter, node: ast.BinaryOp):
     if op == "*":
         return _multiply(left, right)
     if op in ("^", ".^"):
-        return _power(left, right, elementwise=op == ".^", span=node.span)
+        return _power(left, right, elementwise=op == ".^", node=node)
     raise SymbolicError(f"unsupported operator `{op}`", node.span)
+
+
+def real_or_error(value, node):
+    """`value`, unless it is a constant that is not a real number (`sqrt(-1)`, `log(0)`, `asin(2)`):
+    those are outside the domain of the function (MLS §3.7.3) and an error where they are written."""
+    if isinstance(value, se.Basic) and not value.free_symbols and not api.is_boolean(value) \
+            and not api.is_real_constant(value):
+        from ..lang.printer import print_expr
+
+        raise SymbolicError(f"`{print_expr(node)}` is not a real number (it is `{value}`): the argument "
+                            "is outside the function's domain", node.span)
+    return value
 
 
 def _lift(fn, left, right):
@@ -435,9 +468,10 @@ def _multiply(left, right):
     return left * right
 
 
-def _power(left, right, elementwise: bool, span):
+def _power(left, right, elementwise: bool, node):
+    span = node.span
     if isinstance(left, np.ndarray) and not elementwise:
-        exponent = int(right)
+        exponent = _matrix_exponent(right, span)
         if left.ndim != 2 or left.shape[0] != left.shape[1] or exponent < 0:
             raise SymbolicError("`^` of an array needs a square matrix and a non-negative integer", span)
         result = np.identity(left.shape[0], dtype=object) * se.Integer(1)
@@ -445,8 +479,43 @@ def _power(left, right, elementwise: bool, span):
             result = np.dot(result, left)
         return result
     if isinstance(left, np.ndarray) or isinstance(right, np.ndarray):
-        return _elementwise(lambda a, b: a ** b, left, right)
-    return left ** right
+        return _elementwise(lambda a, b: _scalar_power(a, b, node), left, right)
+    return _scalar_power(left, right, node)
+
+
+MAX_EXACT_POWER_BITS = 4096
+"""An integer power with a larger result is computed in floating point (2^100000000 exactly is 12 MB)."""
+
+
+def _scalar_power(base, exponent, node):
+    """`base ^ exponent`: exact for integers of moderate size, a real number or an error otherwise."""
+    if api.kind(base) == api.INTEGER and api.kind(exponent) == api.INTEGER and base != 0 \
+            and abs(int(exponent)) * max(int(abs(base)).bit_length(), 1) > MAX_EXACT_POWER_BITS:
+        return se.Float(_float_power(float(base), float(exponent)))
+    try:
+        return real_or_error(base ** exponent, node)
+    except (RuntimeError, ZeroDivisionError) as err:  # symengine refusing 0^-1 and the like
+        raise SymbolicError(f"`{base}^{exponent}` is not a real number", node.span) from err
+
+
+def _float_power(base: float, exponent: float) -> float:
+    try:
+        return base ** exponent
+    except OverflowError:
+        return float("inf") if base > 0 or exponent % 2 == 0 else float("-inf")
+
+
+MAX_MATRIX_EXPONENT = 1024
+"""`A^n` multiplies n times (symbolic entries grow with n): larger n is refused."""
+
+
+def _matrix_exponent(value, span) -> int:
+    """The exponent of a matrix power: a non-negative integer known while flattening, not too large."""
+    exponent = _to_float(value, span)
+    if not float(exponent).is_integer() or not 0 <= exponent <= MAX_MATRIX_EXPONENT:
+        raise SymbolicError(f"the exponent of a matrix power must be an integer from 0 to {MAX_MATRIX_EXPONENT}, "
+                            f"not {exponent:g}", span)
+    return int(exponent)
 
 
 def _if_expr(conv: Converter, node: ast.IfExpr):
@@ -498,7 +567,21 @@ def _array(conv: Converter, node: ast.ArrayConstructor):
         for i, e in enumerate(elements):
             out[i] = e
         return out
+    shapes = [np.shape(e) for e in elements]
+    if any(shape != shapes[0] for shape in shapes):
+        raise SymbolicError("the elements of this array have different sizes: "
+                            + ", ".join(_shape_text(shape) for shape in dict.fromkeys(shapes)), node.span, "EF008")
+    if len(shapes[0]) >= MAX_DIMENSIONS:
+        raise SymbolicError(f"arrays have at most {MAX_DIMENSIONS} dimensions", node.span, "EF008")
     return np.stack([np.asarray(e, dtype=object) for e in elements])
+
+
+MAX_DIMENSIONS = 32
+"""Dimensions of an array value (numpy's limit; no model needs more than a few)."""
+
+
+def _shape_text(shape: tuple) -> str:
+    return "scalar" if not shape else "[" + ", ".join(map(str, shape)) + "]"
 
 
 def _matrix(conv: Converter, node: ast.Matrix):
@@ -506,7 +589,12 @@ def _matrix(conv: Converter, node: ast.Matrix):
     rows = []
     for row in node.rows:
         blocks = [_as_2d(conv.convert(e)) for e in row]
+        if any(b.ndim != 2 or b.shape[0] != blocks[0].shape[0] for b in blocks):
+            raise SymbolicError("the parts of a matrix row must have the same number of rows", node.span, "EF008")
         rows.append(np.concatenate(blocks, axis=1))
+    if any(r.shape[1] != rows[0].shape[1] for r in rows):
+        raise SymbolicError("the rows of this matrix have different lengths: "
+                            + ", ".join(dict.fromkeys(str(r.shape[1]) for r in rows)), node.span, "EF008")
     return np.concatenate(rows, axis=0)
 
 
@@ -531,13 +619,27 @@ def range_values(start: float, step: float, stop: float, span=None) -> np.ndarra
     """The elements of `start:step:stop` (Modelica §10.4.2.2), integers when all three are integral."""
     if step == 0:
         raise SymbolicError("range with step 0", span)
+    if not all(np.isfinite(v) for v in (start, step, stop)):
+        raise SymbolicError(f"the range {_range_text(start, step, stop)} has a bound that is not a finite number",
+                            span)
     count = int(np.floor((stop - start) / step + 1e-10)) + 1
+    if count > limits.current().elements:
+        raise SymbolicError(f"the range {_range_text(start, step, stop)} has {element_count_text(count)} elements; "
+                            f"the limit is {element_count_text(limits.current().elements)} "
+                            "(MPH_MAX_ELEMENTS or --max-elements raises it)", span, "EI012")
     integral = all(float(v).is_integer() for v in (start, step, stop))
     out = np.empty(max(count, 0), dtype=object)
     for i in range(max(count, 0)):
         value = start + i * step
         out[i] = se.Integer(int(round(value))) if integral else se.Float(value)
     return out
+
+
+def _range_text(start: float, step: float, stop: float) -> str:
+    """`1:100000000` or `0:0.5:2` as the user wrote it (more or less)."""
+    def text(value: float) -> str:
+        return str(int(value)) if np.isfinite(value) and value.is_integer() and abs(value) < 1e16 else f"{value:g}"
+    return f"{text(start)}:{text(stop)}" if step == 1 else f"{text(start)}:{text(step)}:{text(stop)}"
 
 
 def _to_float(value, span) -> float:
@@ -584,7 +686,9 @@ def _call(conv: Converter, node: ast.Call):
     if name in _MATH_1:
         _arity(node, args, 1)
         fn = _MATH_1[name]
-        return _elementwise(fn, args[0]) if isinstance(args[0], np.ndarray) else fn(as_number(args[0]))
+        if isinstance(args[0], np.ndarray):
+            return _elementwise(lambda a: real_or_error(fn(as_number(a)), node), args[0])
+        return real_or_error(fn(as_number(args[0])), node)
     if name == "noEvent":
         _arity(node, args, 1)
         return _no_event(args[0])

@@ -142,6 +142,33 @@ def is_number(expr) -> bool:
     return kind(expr) in NUMBERS
 
 
+REAL_NUMBERS = frozenset({INTEGER, RATIONAL, FLOAT, INFINITY, NEGATIVE_INFINITY})
+
+
+def is_real_constant(expr) -> bool:
+    """Whether `expr` is a real number without symbols: 2, 1/3, pi, log(2), sqrt(2)*pi; not
+    `sqrt(-1)` (I), `log(0)` (zoo), nan, a Boolean or an expression in symbols."""
+    found = kind(expr)
+    if found in REAL_NUMBERS or found in CONSTANTS:
+        return True
+    if found in (COMPLEX_INFINITY, NAN) or found == OTHER and not isinstance(expr, se.Basic):
+        return False
+    if is_boolean(expr) or expr.free_symbols:
+        return False
+    try:
+        return complex(expr.n()).imag == 0
+    except (RuntimeError, TypeError, ValueError):  # zoo or nan inside: not a number
+        return False
+
+
+def real_constant(expr) -> float:
+    """The value of an expression for which `is_real_constant` holds."""
+    try:
+        return float(expr)
+    except (RuntimeError, TypeError, ValueError):
+        return complex(expr.n()).real
+
+
 def is_symbol(expr) -> bool:
     """Whether `expr` is a symbol (a `Dummy` included)."""
     found = kind(expr)

@@ -16,6 +16,7 @@ late stages raise at the first.
 
 from __future__ import annotations
 
+import unicodedata
 from dataclasses import dataclass, field
 
 from .source import Span, lookup
@@ -46,14 +47,33 @@ class Diagnostic:
 
     def render(self) -> str:
         """The diagnostic as the user sees it: header, source line, caret, notes."""
-        where = f"{self.span}: " if self.span else ""
-        lines = [f"{where}{self.severity}[{self.code}]: {self.message}"]
+        where = f"{printable(str(self.span))}: " if self.span else ""
+        lines = [f"{where}{self.severity}[{self.code}]: {printable(self.message)}"]
         lines += _quote(self.span)
         for note in self.notes:
-            prefix = f"{note.span}: " if note.span else ""
-            lines.append(f"{prefix}note: {note.message}")
+            prefix = f"{printable(str(note.span))}: " if note.span else ""
+            lines.append(f"{prefix}note: {printable(note.message)}")
             lines += _quote(note.span)
         return "\n".join(lines)
+
+
+def printable(text: str) -> str:
+    """`text` with control and format characters shown as escapes (`\\x1b`, `\\u202e`), tabs kept.
+
+    Model files and the names in them are data: an escape sequence in a comment or a string
+    must not clear, recolour or reorder the user's terminal when a diagnostic quotes it.
+    Newlines are escaped too, so a quoted name never forges a line of its own.
+    """
+    if text.isprintable():
+        return text
+    return "".join(_escaped(char) for char in text)
+
+
+def _escaped(char: str) -> str:
+    if char == "\t" or unicodedata.category(char) not in ("Cc", "Cf", "Zl", "Zp"):
+        return char
+    code = ord(char)
+    return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
 
 
 def _quote(span: Span | None) -> list[str]:
@@ -66,16 +86,34 @@ def _quote(span: Span | None) -> list[str]:
     text = source.line(span.line)
     if not text and span.line > len(source.lines):
         return []
-    width = span.end_col - span.col if span.end_line == span.line else len(text) - span.col + 1
+    end = span.end_col if span.end_line == span.line else len(text) + 1
     gutter = f"{span.line:>5} | "
     pad = " " * (len(gutter) - 2) + "| "
     caret_col = _display_col(text, span.col)
-    return [gutter + text.expandtabs(4), pad + " " * caret_col + "^" * max(1, width)]
+    width = max(1, _display_col(text, end) - caret_col)
+    shown, caret_col, width = _window(printable(text).expandtabs(4), caret_col, width)
+    return [gutter + shown, pad + " " * caret_col + "^" * width]
+
+
+QUOTE_WIDTH = 160
+"""Characters of a source line shown around the caret (a generated one-line model can be megabytes)."""
+
+
+def _window(line: str, caret_col: int, width: int) -> tuple[str, int, int]:
+    """(the part of `line` shown, caret column in it, caret width): the whole line when it is short."""
+    if len(line) <= QUOTE_WIDTH:
+        return line, caret_col, width
+    start = max(0, min(caret_col - QUOTE_WIDTH // 4, len(line) - QUOTE_WIDTH))
+    shown = line[start:start + QUOTE_WIDTH]
+    prefix = "..." if start else ""
+    suffix = "..." if start + QUOTE_WIDTH < len(line) else ""
+    caret = caret_col - start + len(prefix)
+    return prefix + shown + suffix, caret, max(1, min(width, len(prefix) + len(shown) - caret))
 
 
 def _display_col(text: str, col: int) -> int:
-    """0-based display column of 1-based `col`, with tabs expanded to 4."""
-    return len(text[: col - 1].expandtabs(4))
+    """0-based display column of 1-based `col`: tabs expanded to 4, control characters escaped."""
+    return len(printable(text[: col - 1]).expandtabs(4))
 
 
 @dataclass

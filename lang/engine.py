@@ -38,6 +38,14 @@ class Tok:
         return f"Tok({self.type}, {self.value!r}, {self.line}:{self.column})"
 
 
+class NestingTooDeep(Exception):
+    """The parser stack grew past its limit at `token`: constructs nested deeper than any model needs."""
+
+    def __init__(self, token: "Tok", depth: int):
+        super().__init__(f"nesting deeper than {depth} at {token.line}:{token.column}")
+        self.token, self.depth = token, depth
+
+
 class Lexer:
     """Tokens of a text, keywords told apart from names, comments and white space skipped."""
 
@@ -140,8 +148,13 @@ class Driver:
             entry = self.actions[top].get(kind)
         return top
 
-    def parse(self, tokens):
-        """The value of the start symbol for the token stream `tokens`, which ends with `$END`."""
+    def parse(self, tokens, max_depth: int = 1 << 30):
+        """The value of the start symbol for the token stream `tokens`, which ends with `$END`.
+
+        Raises NestingTooDeep when the stack would hold more than `max_depth` states: nesting
+        (parentheses, calls, blocks) is what makes every later walk of the tree deep, while long
+        flat chains (`a + b + c ...`) are reduced as they come and keep the stack short.
+        """
         actions, gotos, end_state, chains = self.actions, self.gotos, self.end_state, self.chains
         states, values = [self.start_state], []
         for tok in tokens:
@@ -151,6 +164,8 @@ class Driver:
                 if type(entry) is int:
                     states.append(entry)
                     values.append(tok)
+                    if len(states) > max_depth:
+                        raise NestingTooDeep(tok, max_depth)
                     break
                 if type(entry) is str:  # unit reductions of `?rules`: the value stays, only the state moves
                     key = (states[-2], states[-1], kind)

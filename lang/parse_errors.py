@@ -22,6 +22,7 @@ Error codes of the parse stage (`EP`):
 | EP015 | two variability or two causality prefixes on one declaration         |
 | EP016 | chained non-associative operator (`a^b^c`, `a < b < c`)              |
 | EP017 | positional argument after a named one                                |
+| EP018 | constructs nested deeper than the parser's limit (`lang/limits.py`)    |
 
 Recovery: after an error the caller repairs the text (inserts the missing `;`, or blanks the
 statement around the error up to the next `;`, keeping line breaks so positions stay valid) and

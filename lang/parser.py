@@ -23,8 +23,9 @@ from lark.exceptions import UnexpectedInput
 
 from . import ast
 from .build_ast import UNIT, AstBuilder, callbacks_for
-from .diagnostics import CompileError, Diagnostic, DiagnosticSink
-from .engine import Driver, Lexer
+from .diagnostics import CompileError, Diagnostic, DiagnosticSink, Note
+from . import limits
+from .engine import Driver, Lexer, NestingTooDeep
 from .memory import gc_paused
 from .parse_errors import decode_source, describe_syntax_error
 from .source import SourceFile, Span, register
@@ -48,8 +49,8 @@ class Grammar:
         self.driver = Driver(self.lark, callbacks_for(self.lark, self.builder), UNIT)
 
     def parse(self, text: str) -> ast.Module:
-        """The Module of `text`; lark exceptions on a syntax error."""
-        return self.driver.parse(self.lexer.tokens(text))
+        """The Module of `text`; lark exceptions on a syntax error, NestingTooDeep past the limit."""
+        return self.driver.parse(self.lexer.tokens(text), limits.current().nesting)
 
 
 def _tables_path() -> Path:
@@ -121,6 +122,16 @@ def parse_file(path: str | Path) -> ast.Module:
     return parse(decode_source(data, str(path)), str(path))
 
 
+def _too_deep(exc: NestingTooDeep, filename: str) -> Diagnostic:
+    """EP018 at the token where the nesting limit was passed."""
+    tok = exc.token
+    span = Span(filename, tok.line, tok.column, tok.end_line, tok.end_column)
+    return Diagnostic("EP018", f"constructs are nested too deeply here (the parser's limit is {exc.depth} "
+                      "levels of parentheses, calls, arrays and blocks)", span,
+                      (Note("write the expression in steps, with intermediate variables; "
+                            "MPH_MAX_NESTING raises the limit"),))
+
+
 def _parse_recovering(text: str, filename: str, sink: DiagnosticSink) -> ast.Module | None:
     """Parse; on a syntax error record it, repair the text around it and parse again."""
     compiled = grammar()
@@ -129,6 +140,9 @@ def _parse_recovering(text: str, filename: str, sink: DiagnosticSink) -> ast.Mod
         compiled.builder.reset(filename, DiagnosticSink())
         try:
             module = compiled.parse(text)
+        except NestingTooDeep as exc:
+            sink.diagnostics.append(_too_deep(exc, filename))
+            return None
         except UnexpectedInput as exc:
             diagnostic, position, repair = describe_syntax_error(exc, text, filename, compiled)
             if seen and (position <= max(seen) or diagnostic.code == "EP005"):

@@ -25,6 +25,14 @@ def find_package_file(name: str, roots: list[Path]) -> Path | None:
     """The file defining top-level class `name`: `ROOT/name.mph` or `ROOT/name/package.mph`."""
     for root in roots:
         for candidate in (root / f"{name}.mph", root / name / "package.mph"):
-            if candidate.is_file():
+            if _is_file(candidate):
                 return candidate
     return None
+
+
+def _is_file(path: Path) -> bool:
+    """Whether `path` is a file; False for a name the system cannot look up (too long, say)."""
+    try:
+        return path.is_file()
+    except OSError:  # ENAMETOOLONG and the like: a 300-character class name is just not found
+        return False

@@ -468,21 +468,24 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as err:
         if args.debug:
             raise
-        status, text = _failure(err)
-        print(text if isinstance(err, CompileError) else f"mph {args.command}: error: {text}", file=sys.stderr)
+        status, text = _failure(err, args.command)
+        print(text, file=sys.stderr)
         return status
 
 
-def _failure(err: Exception) -> tuple[int, str]:
+def _failure(err: Exception, command: str) -> tuple[int, str]:
     """(exit status, message) for an exception that ends a command."""
+    from .lang.diagnostics import printable
     from .session import ModelUsageError
 
     if isinstance(err, CompileError):
         return 1, str(err)
     if isinstance(err, (UsageError, ModelUsageError)):
-        return 2, str(err)
-    # a bug of ours or an unforeseen model: a short message, the traceback with --debug
-    return 1, f"{type(err).__name__}: {err} (rerun with --debug for the traceback)"
+        return 2, f"mph {command}: error: {printable(str(err))}"
+    from .internal import internal_error_message
+
+    # a bug of ours: said so, with the place in the model; the traceback with --debug
+    return 1, internal_error_message(err, command)
 
 
 if __name__ == "__main__":

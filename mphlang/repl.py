@@ -57,8 +57,10 @@ class Repl(cmd.Cmd):
             self.say(str(err))
         except (ValueError, KeyError, OSError) as err:
             self.say(f"error: {str(err).strip(chr(39))}")
-        except Exception as err:  # keep the session alive whatever a command hits
-            self.say(f"error: {type(err).__name__}: {err}")
+        except Exception as err:  # a bug of ours: said so, and the session stays alive
+            from .internal import internal_error_message
+
+            self.say(internal_error_message(err, "repl"))
         self.failed = True
         return False
 

@@ -39,6 +39,19 @@ def _check_names(given: dict | None, known: list[str], what: str) -> None:
             raise ModelUsageError(f"the model has no {what} `{name}`{hint}{listing}")
 
 
+def _check_settings(system, t0: float, t1: float, interval, points, rtol: float, atol: float) -> None:
+    """Refuse settings that cannot be simulated, before anything is integrated or allocated."""
+    from .compiler.experiment import result_bytes_problem, settings_problems
+
+    problems = [message for _, message in settings_problems(t0, t1, interval, points, rtol)]
+    if not atol >= 0:
+        problems.append(f"the absolute tolerance must not be negative, not {atol:g}")
+    if not problems:
+        problems += result_bytes_problem(system, t0, t1, interval, points)
+    if problems:
+        raise ModelUsageError("; ".join(problems))
+
+
 class Model:
     """A model class in a `.mph` file, with its compiled stages."""
 
@@ -114,6 +127,7 @@ class Model:
             interval = experiment["Interval"]
         rtol = experiment.get("Tolerance", 1e-6) if rtol is None else rtol
         atol = rtol * 1e-2 if atol is None else atol
+        _check_settings(system, t0, t1, interval, points, rtol, atol)
         started = time.perf_counter()
         result = run_simulation(system, t0, t1, solver=solver, rtol=rtol, atol=atol, interval=interval,
                                 points=points, params=params, inputs=inputs, simplified=system.simplified)
