@@ -622,7 +622,7 @@ def make_system(source=""):
         experiment=dict(meta["experiment"]), state_groups=list(meta["state_groups"]),
         event_indicators=[EventIndicator(d, loc) for d, loc in INDICATOR_INFO],
         indicators=indicators if INDICATOR_INFO else None,
-        asserts=[AssertInfo(m, loc) for m, loc in ASSERT_INFO],
+        asserts=[AssertInfo(*info) for info in ASSERT_INFO],
         assert_values=assert_values if ASSERT_INFO else None,
         when_conditions=when_conditions if WHEN_INFO else None, when_actions=list(WHEN_ACTIONS),
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),

@@ -18,6 +18,7 @@ import symengine as se
 
 from ..lang.diagnostics import error
 from . import symbolic
+from .domains import domain_guards, guard_values
 from .events import alias_mapping
 from .flat import Variability
 from .pycode import Printer
@@ -185,8 +186,14 @@ def _target(action, plan, y_index, states, structured) -> str:
 
 
 def _asserts(structured, printer, function_source) -> str:
+    """`assert_values`: the model's asserts (1 holds, -1 violated), then the domain guards
+    (`compiler.domains`: conditions as asserts, denominators as their value)."""
     asserts = structured.flat.asserts
-    mapping = alias_mapping(structured) if asserts else {}
+    guards = domain_guards(structured.flat)
+    mapping = alias_mapping(structured) if asserts or guards else {}
     values = [se.Piecewise((1.0, substitute(a.condition, mapping)), (-1.0, True)) for a in asserts]
     info = [[a.message, str(a.span) if a.span else ""] for a in asserts]
+    for guard, value in guard_values(guards, mapping, printer):
+        values.append(value)
+        info.append([guard.message, guard.location, guard.kind])
     return function_source("assert_values", values, printer) + f"\n\n\nASSERT_INFO = {info!r}"

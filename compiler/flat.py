@@ -183,6 +183,9 @@ class FlatModel:
     """From `annotation(experiment(...))`: StartTime, StopTime, Tolerance, Interval."""
     description: str = ""
     span: Span | None = None
+    structural: tuple[str, ...] = ()
+    """Parameters whose values were used while flattening (array sizes, `for` ranges, `if`
+    conditions, subscripts): a new value changes the structure, so `simulate` recompiles."""
 
     def unknowns(self) -> list[FlatVariable]:
         """Continuous and discrete variables that are not top-level inputs."""

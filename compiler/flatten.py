@@ -70,18 +70,19 @@ from .lookup import ClassRef, ClassWorld, closest, extends_cycle
 
 
 def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | None = None,
-            check_balance: bool = True) -> FlatModel:
+            check_balance: bool = True, modifiers: dict[str, float] | None = None) -> FlatModel:
     """Flatten model `model_name` (dotted, e.g. `Circuits.RC`) of the given parsed file(s).
 
     `libs` are extra library roots (`--lib DIR`), searched before `MPHPATH`
     and the bundled library. With `check_balance`, an unbalanced model raises
-    EF009/EF010. Raises `CompileError` with all collected diagnostics.
+    EF009/EF010. `modifiers` ({"N": 2000}) modify the model as `Model(N = 2000)`.
+    Raises `CompileError` with all collected diagnostics.
     """
     modules = [module_or_modules] if isinstance(module_or_modules, ast.Module) else list(module_or_modules)
     with gc_paused():
         world = ClassWorld(modules, libs)
         cls = choose_model(modules, world, model_name)
-        tree = instantiate(cls, world, raise_errors=False)
+        tree = instantiate(cls, world, raise_errors=False, modifiers=modifiers)
         flat = Flattener(tree, world).run()
         if check_balance:
             from .balance import check_balance as check
@@ -180,6 +181,7 @@ class Flattener:
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
             functions=self.functions, experiment=settings,
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
+            structural=tuple(name for name in self.builder.structural() if name in self.variables),
         )
 
     def error(self, code: str, message: str, span: Span | None, *notes: Note) -> None:

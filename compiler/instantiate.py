@@ -173,14 +173,16 @@ class InstanceTree:
         return self.builder.class_info(cls)
 
 
-def instantiate(cls: ClassRef, world: ClassWorld, raise_errors: bool = True) -> InstanceTree:
+def instantiate(cls: ClassRef, world: ClassWorld, raise_errors: bool = True,
+                modifiers: dict[str, float] | None = None) -> InstanceTree:
     """Instantiate class `cls` as the simulated model (Modelica §5.6).
 
     With `raise_errors=False` the errors stay in `tree.builder.errors` (flatten
-    goes on to report its own problems with them).
+    goes on to report its own problems with them). `modifiers` ({dotted name: value})
+    modify the model as `Model(a.b = value)` would (`simulate` with a new structural parameter).
     """
     builder = Instantiator(world)
-    root = builder.root(cls)
+    root = builder.root(cls, modifiers)
     builder.complete(root)
     if raise_errors:
         builder.raise_errors()
@@ -226,6 +228,10 @@ class Instantiator:
         except AlreadyReported:
             pass
         return None
+
+    def structural(self) -> tuple[str, ...]:
+        """Paths of the parameters whose values were evaluated (sizes, ranges, conditions...)."""
+        return tuple(path for path in self._values if not path.startswith("#"))
 
     def raise_errors(self) -> None:
         """Raise the collected errors, ordered by location."""
@@ -351,10 +357,11 @@ class Instantiator:
 
     # ------------------------------------------------------------ instances
 
-    def root(self, cls: ClassRef) -> Instance:
-        """The instance of the simulated model."""
+    def root(self, cls: ClassRef, modifiers: dict[str, float] | None = None) -> Instance:
+        """The instance of the simulated model, with `modifiers` applied as an outer modification."""
         cls, mods, _prefix, _dims = self.resolve_type(cls, cls.cdef.span if cls.cdef else None)
-        node = Instance("", cls, cls.restriction, self.merge_all(mods, cls.name))
+        outer = [modifier_mod(modifiers, cls)] if modifiers else []
+        node = Instance("", cls, cls.restriction, self.merge_all(outer + mods, cls.name))
         self.nodes[""] = node
         return node
 
@@ -681,6 +688,29 @@ def pick_element(value, index: tuple[int, ...], span: Span | None = None):
     except IndexError as err:
         raise StructuralError("EI008", f"binding of shape {value.shape} does not match the declared size",
                               span) from err
+
+
+def modifier_mod(modifiers: dict[str, float], cls: ClassRef) -> Mod:
+    """The Mod of `Model(a.b = 2, n = 3)`: one nested modification per dotted name."""
+    merged: dict[str, Mod] = {}
+    for name, value in modifiers.items():
+        number = float(value)
+        literal = ast.Number(int(number), True) if number.is_integer() and abs(number) < 2**62 else ast.Number(number)
+        mod = Mod(binding=BoundExpr(literal, "", cls))
+        parts = name.split(".")
+        for part in reversed(parts[1:]):
+            mod = Mod(children={part: mod})
+        merged[parts[0]] = _merge_children(merged.get(parts[0]), mod)
+    return Mod(children=merged)
+
+
+def _merge_children(first: Mod | None, second: Mod) -> Mod:
+    if first is None:
+        return second
+    children = dict(first.children)
+    for key, child in second.children.items():
+        children[key] = _merge_children(children.get(key), child)
+    return Mod(second.binding or first.binding, children)
 
 
 def index_mod(mod: Mod, index: tuple[int, ...]) -> Mod:

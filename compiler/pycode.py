@@ -51,9 +51,10 @@ def _sample(t, start, interval):
 
 def _pow(x, y):
     try:
-        return x ** y
+        z = x ** y
     except (ZeroDivisionError, OverflowError):
         return nan
+    return nan if type(z) is complex else z  # a negative base to a fractional power has no real value
 """
 """Imports and helpers every generated module starts with."""
 

@@ -9,6 +9,7 @@ without parsing, flattening or analysing anything.
 from __future__ import annotations
 
 import hashlib
+import json
 import linecache
 import marshal
 import os
@@ -44,10 +45,15 @@ def _compiler_fingerprint() -> str:
     return digest.hexdigest()
 
 
-def model_key(model_file: Path, model_name: str | None, roots: list[Path]) -> str:
-    """The cache key of one model: the compiler, the model name and file, and the library files."""
+def model_key(model_file: Path, model_name: str | None, roots: list[Path], modifiers: dict | None = None) -> str:
+    """The cache key of one model: the compiler, the model name, file and path, the library files, and
+    the modifiers of a structural parameter change (`Model.simulate(params={"N": 2000})`)."""
     digest = hashlib.sha256(_compiler_fingerprint().encode())
     digest.update(str(model_name).encode())
+    # the generated code quotes source locations (file:line:col): the same text elsewhere is another model
+    digest.update(str(model_file.resolve()).encode())
+    if modifiers:
+        digest.update(repr(sorted((name, float(value)) for name, value in modifiers.items())).encode())
     digest.update(model_file.read_bytes())
     for root in roots:
         if root.is_dir():
@@ -86,12 +92,23 @@ def load_namespace(key: str, source: str) -> dict | None:
     return namespace
 
 
-def store(key: str, source: str) -> None:
-    """Save generated source and its bytecode under `key` (atomically; failing to write is no error)."""
+def load_facts(key: str) -> dict | None:
+    """What `store` kept about the model besides its code (its structural parameters), or None."""
+    try:
+        facts = json.loads((cache_dir() / f"{key}.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return facts if isinstance(facts, dict) else None
+
+
+def store(key: str, source: str, facts: dict | None = None) -> None:
+    """Save generated source, its bytecode and `facts` (JSON) under `key` (atomically; failing to
+    write is no error)."""
     folder = cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        for suffix, data in ((".bin", marshal.dumps(compile(source, _filename(key), "exec"))),
+        for suffix, data in ((".json", json.dumps(facts or {}).encode()),
+                             (".bin", marshal.dumps(compile(source, _filename(key), "exec"))),
                              (".py", source.encode())):
             tmp = folder / f".{key}{suffix}.{os.getpid()}.tmp"
             tmp.write_bytes(data)

@@ -12,7 +12,12 @@ import sys
 import time
 from pathlib import Path
 
-from .lang.diagnostics import CompileError
+from .lang.diagnostics import CompileError, printable
+
+
+def printable_message(text: str) -> str:
+    """A runtime message for the terminal: its lines kept, control characters from the model escaped."""
+    return "\n".join(printable(line) for line in text.split("\n"))
 
 # the compiler (sympy, scipy) is imported by the commands that need it, so `mph --help` is quick
 
@@ -71,6 +76,11 @@ COMMAND_HELP = {
               "printf 'set r.R 20\\nsimulate\\nvalue c.v\\n' | mph repl models/electrical/RLC.mph"]),
 }
 
+DEFAULT_TIME_LIMIT = 600.0
+"""Seconds `mph check` and `mph flatten` may take (a pathological file is stopped, located)."""
+DEFAULT_MEMORY_LIMIT = 8192.0
+"""Megabytes of address space `mph check` and `mph flatten` may use."""
+
 COMPILE_STAGES = ("cache", "load", "parse", "flatten", "structure", "codegen")
 """Timings (seconds) that count as compilation in the summary line."""
 
@@ -123,7 +133,11 @@ def _model(args):
 
 
 def _cmd_check(args) -> int:
-    report = _model(args).check()
+    from . import session  # noqa: F401 - the libraries are loaded before the memory is capped
+    from .budget import budget
+
+    with budget(args.time_limit, args.memory_limit, "mph check"):
+        report = _model(args).check()
     if args.format == "json":
         import json
 
@@ -134,7 +148,11 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_flatten(args) -> int:
-    flat = _model(args).flat
+    from . import session  # noqa: F401 - the libraries are loaded before the memory is capped
+    from .budget import budget
+
+    with budget(args.time_limit, args.memory_limit, "mph flatten"):
+        flat = _model(args).flat
     if args.format == "json":
         print(flat.to_json())
     elif args.format == "latex":
@@ -202,10 +220,30 @@ def _inputs(items) -> dict:
 
 
 def _check_output(out: str) -> None:
+    """A result file ending with .csv or .mat, `-` (CSV on standard output), or an existing
+    file that is not a regular one (`/dev/null`, a pipe): CSV is written there."""
+    if out == "-" or _is_special_file(out):
+        return
     if not out.endswith((".csv", ".mat")):
-        raise UsageError(f"-o {out}: the result file must end with .csv or .mat")
+        raise UsageError(f"-o {out}: the result file must end with .csv or .mat (or be `-` for standard output)")
     if not Path(out).resolve().parent.is_dir():
         raise UsageError(f"-o {out}: no such folder: {Path(out).parent}")
+
+
+def _is_special_file(out: str) -> bool:
+    path = Path(out)
+    return path.exists() and not path.is_file() and not path.is_dir()
+
+
+def _write_result(result, out: str) -> None:
+    """The result as CSV or MAT at `out`; `-` writes CSV to standard output."""
+    if out == "-":
+        result.to_csv(sys.stdout)
+        sys.stdout.flush()
+    elif out.endswith(".mat") and not _is_special_file(out):
+        result.to_mat(out)
+    else:
+        result.to_csv(out)
 
 
 def _cmd_simulate(args) -> int:
@@ -222,14 +260,11 @@ def _cmd_simulate(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    if out.endswith(".mat"):
-        result.to_mat(out)
-    else:
-        result.to_csv(out)
-    print(summary_line(result, out))
-    if result.status == "failed":
-        print(result.message, file=sys.stderr)
-        return 1
+    _write_result(result, out)
+    print(summary_line(result, "standard output" if out == "-" else out), file=sys.stderr if out == "-" else sys.stdout)
+    if result.status in ("failed", "interrupted"):
+        print(printable_message(result.message), file=sys.stderr)
+        return 1 if result.status == "failed" else 130
     if args.plot:
         _plot(result, args.plot, args.plot_file, default_file=f"{Path(args.file).stem}.png")
     return 0
@@ -363,6 +398,27 @@ def _add_model_args(sub, file_required: bool = True) -> None:
                      help="class to use, e.g. Pkg.Model (default: the only non-partial model in FILE)")
     sub.add_argument("--lib", action="append", default=[], metavar="DIR",
                      help="an extra library root (repeatable); FILE's folder and library/ are searched too")
+    sub.add_argument("--max-elements", type=_count, default=None, metavar="N",
+                     help="largest number of scalar elements of one array, range or model "
+                          "(default 10,000,000 or $MPH_MAX_ELEMENTS)")
+
+
+def _count(text: str) -> int:
+    """A positive count for argparse: `100000` or `1e5`."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"`{text}` is not a number") from None
+    if not (value >= 1 and value.is_integer()):
+        raise argparse.ArgumentTypeError(f"`{text}` is not a positive whole number")
+    return int(value)
+
+
+def _add_budget_args(sub) -> None:
+    sub.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, metavar="S",
+                     help=f"stop after S seconds (default {DEFAULT_TIME_LIMIT:g}; 0: no limit)")
+    sub.add_argument("--memory-limit", type=float, default=DEFAULT_MEMORY_LIMIT, metavar="MB",
+                     help=f"use at most MB more megabytes than at the start (default {DEFAULT_MEMORY_LIMIT:g}; 0: no limit)")
 
 
 def _command(commands, name: str, common):
@@ -415,12 +471,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_args(check)
     check.add_argument("--format", choices=["text", "json"], default="text",
                        help="text (default) or JSON (schema in the README)")
+    _add_budget_args(check)
     check.set_defaults(run=_cmd_check)
 
     flatten = _command(commands, "flatten", common)
     _add_model_args(flatten)
     flatten.add_argument("--format", choices=["text", "json", "latex"], default="text",
                          help="Modelica-like text (default), JSON (schema in the README) or LaTeX")
+    _add_budget_args(flatten)
     flatten.set_defaults(run=_cmd_flatten)
 
     _add_simulate(commands, common)
@@ -458,6 +516,10 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the `mph` console script: exit 0 success, 1 model error, 2 usage error."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "max_elements", None):
+        from .lang import limits
+
+        limits.configure(elements=args.max_elements)
     try:
         return args.run(args)
     except KeyboardInterrupt:
@@ -482,7 +544,14 @@ def _failure(err: Exception, command: str) -> tuple[int, str]:
         return 1, str(err)
     if isinstance(err, (UsageError, ModelUsageError)):
         return 2, f"mph {command}: error: {printable(str(err))}"
-    from .internal import internal_error_message
+    from .budget import BudgetExceeded
+    from .internal import internal_error_message, located_message
+
+    if isinstance(err, BudgetExceeded):
+        return 1, located_message(f"mph {command}: error: {err}", err)
+    if isinstance(err, MemoryError):
+        return 1, located_message(f"mph {command}: error: out of memory (the memory limit; --memory-limit "
+                                  "raises it, --max-elements lowers the largest array)", err)
 
     # a bug of ours: said so, with the place in the model; the traceback with --debug
     return 1, internal_error_message(err, command)

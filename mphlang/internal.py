@@ -33,6 +33,14 @@ def internal_error_message(err: BaseException, command: str) -> str:
     return "\n".join(lines)
 
 
+def located_message(head: str, err: BaseException) -> str:
+    """`head`, then `while processing FILE:LINE:COL` and the source line, when the traceback has a place."""
+    span = location_of(err.__traceback__)
+    if span is None:
+        return head
+    return "\n".join([f"{head}; while processing {printable(str(span))}"] + _quote(span))
+
+
 def location_of(trace: types.TracebackType | None) -> Span | None:
     """The span held by the innermost frame of our code that has one, else None."""
     found = None

@@ -159,7 +159,7 @@ class Repl(cmd.Cmd):
         self.say(str(self._need_model().check()))
 
     def do_set(self, arg: str) -> None:
-        """set NAME VALUE -- change a parameter for the next simulation (no recompilation)"""
+        """set NAME VALUE -- change a parameter for the next simulation (no recompilation unless it sets sizes)"""
         parts = arg.replace("=", " ").split()
         if len(parts) != 2:
             raise ValueError("usage: set NAME VALUE")
@@ -176,7 +176,9 @@ class Repl(cmd.Cmd):
         except ValueError:
             raise ValueError(f"`{parts[1]}` is not a number") from None
         self.params[name] = value
-        self.say(f"{name} = {value:g}")
+        structural = name in model.structural_parameters()
+        self.say(f"{name} = {value:g}" + (" (it shapes the model: the next simulate compiles it again)"
+                                          if structural else ""))
 
     def do_simulate(self, arg: str) -> None:
         """simulate [STOP] -- simulate with the parameters set so far (compiled code is reused)"""

@@ -55,12 +55,16 @@ def _check_settings(system, t0: float, t1: float, interval, points, rtol: float,
 class Model:
     """A model class in a `.mph` file, with its compiled stages."""
 
-    def __init__(self, path: str | Path, model: str | None = None, libs: list[str] | None = None):
+    def __init__(self, path: str | Path, model: str | None = None, libs: list[str] | None = None,
+                 modifiers: dict[str, float] | None = None):
         self.path = Path(path)
         self.model_name = model
         self.libs = list(libs or [])
         self.roots = library_roots(self.libs + [str(self.path.resolve().parent)])
         self.timings: dict[str, float] = {}
+        self.modifiers = dict(modifiers or {})
+        """Structural parameters set to other values than the file's (`structure.py`)."""
+        self._variants: dict[tuple, Model] = {}
 
     def _timed(self, stage: str, fn, *args):
         start = time.perf_counter()
@@ -76,7 +80,8 @@ class Model:
     @cached_property
     def flat(self):
         """The flat model (`compiler.flat.FlatModel`); `print(model.flat)` shows it."""
-        return self._timed("flatten", lambda: flatten(self.module, self.model_name, libs=self._lib_dirs()))
+        return self._timed("flatten", lambda: flatten(self.module, self.model_name, libs=self._lib_dirs(),
+                                                      modifiers=self.modifiers or None))
 
     def _lib_dirs(self) -> list[str]:
         return [str(r) for r in self.roots[:-1]]
@@ -89,7 +94,7 @@ class Model:
     @cached_property
     def compiled(self) -> CompiledModel:
         """Generated code and DAESystem, from the disk cache when the sources are unchanged."""
-        key = self._timed("cache", cache.model_key, self.path, self.model_name, self.roots)
+        key = self._cache_key()
         source = cache.load(key)
         if source is not None:
             namespace = self._timed("load", cache.load_namespace, key, source) or \
@@ -98,8 +103,27 @@ class Model:
             system.reselect = reselector(lambda: self.structured)
             return CompiledModel(source, system, None)
         compiled = self._timed("codegen", generate, self.structured)
-        cache.store(key, compiled.source)
+        cache.store(key, compiled.source, {"structural": list(self.flat.structural)})
         return compiled
+
+    def _cache_key(self) -> str:
+        return self._timed("cache", cache.model_key, self.path, self.model_name, self.roots, self.modifiers)
+
+    def structural_parameters(self) -> list[str]:
+        """Parameters whose values shape the model (sizes, `for` ranges, `if` conditions): setting
+        one in `simulate(params=...)` compiles the model with the new value (through the cache)."""
+        if "flat" not in self.__dict__:
+            facts = cache.load_facts(self._cache_key())
+            if facts is not None and isinstance(facts.get("structural"), list):
+                return list(facts["structural"])
+        return list(self.flat.structural)
+
+    def _for_params(self, params: dict | None) -> tuple["Model", dict | None]:
+        """(the model to run, the remaining params): a new value of a structural parameter selects
+        the model compiled with it (`structure_variant`); the others stay run-time parameters."""
+        from .structure import structure_variant
+
+        return structure_variant(self, params)
 
     @property
     def system(self):
@@ -117,8 +141,12 @@ class Model:
         (once per residual evaluation, so it must be cheap).
         """
         before = dict(self.timings)  # compile stages already paid for by an earlier call count 0 now
+        _check_names(params, self.system.param_names, "parameter")
+        model, params = self._for_params(params)
+        if model is not self:
+            return model.simulate(start, stop, interval=interval, points=points, solver=solver, rtol=rtol,
+                                  atol=atol, params=params, inputs=inputs, progress=progress)
         system = self.system if progress is None else _reporting(self.system, progress)
-        _check_names(params, system.param_names, "parameter")
         _check_names(inputs, system.input_names, "input")
         experiment = system.experiment
         t0 = experiment.get("StartTime", 0.0) if start is None else start
@@ -147,8 +175,11 @@ class Model:
         from .runtime.initialization import InitializationError, initialize
         from .runtime.simulate import input_function, resolve_params
 
+        _check_names(params, self.system.param_names, "parameter")
+        model, params = self._for_params(params)
+        if model is not self:
+            return model.linearize(t, params=params, inputs=inputs)
         system = self.system
-        _check_names(params, system.param_names, "parameter")
         _check_names(inputs, system.input_names, "input")
         t0 = system.experiment.get("StartTime", 0.0)
         p = resolve_params(system, params)

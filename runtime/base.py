@@ -81,6 +81,8 @@ class DaeSolver:
         self.nfev = self.njev = self.nlu = 0
         self.steps = self.rejected = 0
         self.last_error: str = ""
+        self.bad_point: tuple | None = None
+        """(t, y, y') where F last failed (raised or was not finite), for the failure message."""
         self.error_mask = error_mask(system.differential, algebraic_error_test)
         self.newton = NewtonMatrix(system.jac_y_pattern, system.jac_yp_pattern, self.n,
                                    sparse_above=self.sparse_above)
@@ -94,9 +96,11 @@ class DaeSolver:
             r = np.asarray(self.system.residual(t, y, yp, self.p, self.u(t)), dtype=float)
         except RECOVERABLE as exc:
             self.last_error = f"residual raised {type(exc).__name__}: {exc} at t={t:.6g}"
+            self.bad_point = (t, np.array(y, float), np.array(yp, float))
             return None
         if not math.isfinite(r.dot(r)):  # one reduction instead of an elementwise test
             self.last_error = f"residual is not finite at t={t:.6g}"
+            self.bad_point = (t, np.array(y, float), np.array(yp, float))
             return None
         return r
 
@@ -151,6 +155,7 @@ class DaeSolver:
         self.t_old = t_old
         self.steps += 1
         self.last_error = ""  # recovered from: a later failure should not quote it
+        self.bad_point = None
         if self.t >= self.t_bound:
             self.t = self.t_bound
             self.status = "finished"

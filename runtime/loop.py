@@ -24,6 +24,7 @@ import numpy as np
 
 from .base import EVENT_TOL, locate_events
 from .events import EventError, EventHandler
+from .faults import AssertCheck, failure_message, nonfinite_message, violation_message
 from .initialization import InitializationError
 from .projection import AlgebraicProjection
 from .stateselect import SWITCH_RATIO, LayoutMap, selection_quality, switch_system
@@ -153,7 +154,11 @@ class Run:
         except Exception as exc:  # a model function failing in a way the solver cannot recover from
             return "failed", f"error[ER002]: simulation failed at t={solver.t:.10g}: {type(exc).__name__}: {exc}"
         if failure:
-            return "failed", f"error[ER002]: simulation failed at t={solver.t:.10g}: {failure}"
+            return "failed", failure_message(self.system, solver, failure, self.p, self.u)
+        fault = nonfinite_message(self.system, solver.t, solver.y, solver.yp, self.p, self.u)
+        if fault is not None:  # the results end at the last good point, the step's start
+            self.t_stopped = solver.t_old
+            return "failed", fault
         dense = solver.dense_output()
         g_new = self._indicators(solver.t, solver.y, solver.yp)
         crossing = self._crossing(dense, g_new)
@@ -163,8 +168,8 @@ class Run:
         t_end = solver.t if crossing is None else crossing[0]
         violated = self._violated_assert(dense, t_end)
         if violated:
-            t_fail, text = violated
-            self._record(dense, t_fail)
+            t_fail, t_good, text = violated
+            self._record(dense, t_good)
             self.t_stopped = t_fail
             return "failed", text
         self._record(dense, t_end)
@@ -343,33 +348,33 @@ class Run:
             self.g_old[k] = side * max(abs(self.g_old[k]), np.finfo(float).tiny)
 
     def _violated_assert(self, dense, t_end: float):
-        """(first time in the step at which an assert fails, message), or None.
+        """(first time in the step at which an assert fails, the last good time, message), or None.
 
-        Asserts are checked at the step end; a violation is then narrowed by
-        bisection on the dense output, so the reported time is that of the
-        violation, not of the step that noticed it.
+        Asserts (and the compiler's domain guards, `runtime.faults`) are checked at the step
+        end; a violation is then narrowed by bisection on the dense output, so the reported time
+        is that of the violation, not of the step that noticed it. A model assert keeps the
+        results up to the violation; a domain fault only those before it (after it they are NaN).
         """
         system = self.system
         if system.assert_values is None:
             return None
+        check = AssertCheck(system)
 
-        def first_bad(t: float) -> int | None:
+        def values(t: float) -> np.ndarray:
             y, yp = dense(t)
-            bad = np.flatnonzero(np.asarray(system.assert_values(t, y, yp, self.p, self.u(t))) < 0)
-            return int(bad[0]) if bad.size else None
+            return np.asarray(system.assert_values(t, y, yp, self.p, self.u(t)), dtype=float)
 
-        index = first_bad(t_end)
+        reference = values(self.solver.t_old) if check.has_sign else None
+        index = check.first(values(t_end), reference)
         if index is None:
             return None
         lo, hi = self.solver.t_old, t_end
         while hi - lo > EVENT_TOL * max(abs(hi), 1.0):
             mid = 0.5 * (lo + hi)
-            found = first_bad(mid)
+            found = check.first(values(mid), reference)
             lo, hi, index = (lo, mid, found) if found is not None else (mid, hi, index)
-        info = system.asserts[index] if index < len(system.asserts) else None
-        text = info.message if info else f"assert {index}"
-        where = f" ({info.location})" if info and info.location else ""
-        return hi, f"error[ER003]: assertion failed at t={hi:.10g}: {text}{where}"
+        kind = getattr(system.asserts[index], "kind", "assert") if index < len(system.asserts) else "assert"
+        return hi, (hi if kind == "assert" else lo), violation_message(system, index, hi)
 
     def _check_selection(self) -> None:
         system, solver = self.system, self.solver

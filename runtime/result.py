@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.io
 
-STATUSES = ("success", "failed", "terminated")  # the values `status` can take
+STATUSES = ("success", "failed", "terminated", "interrupted")  # the values `status` can take
 
 
 @dataclass
@@ -90,15 +90,18 @@ class SimulationResult:
         return cls(t=t, names=names + param_names, trajectories=rows, trajectory_names=names,
                    param_names=param_names, params=params, t_reached=float(t[-1]) if len(t) else 0.0)
 
-    def to_csv(self, path: str | os.PathLike) -> None:
+    def to_csv(self, path) -> None:
         """Comma-separated: a header `time,<names>`, then one row per output time (full precision).
 
         Names with a comma or a quote (array elements such as `a[1,2]`) are quoted as in RFC 4180.
+        `path` may be an open text file (`sys.stdout`).
         """
         columns = np.vstack([self.t[None, :], self.trajectories, np.repeat(self.params[:, None],
                                                                             len(self.t), axis=1)])
         header = ",".join(_csv_field(name) for name in ["time"] + self.trajectory_names + self.param_names)
-        np.savetxt(path, columns.T, delimiter=",", header=header, comments="", fmt="%.17g")
+        # an interrupted run says so in a last comment line (readers skip `#` lines: np.loadtxt, pandas comment="#")
+        footer = f"# interrupted at t={self.t_reached:.10g}" if self.status == "interrupted" else ""
+        np.savetxt(path, columns.T, delimiter=",", header=header, footer=footer, comments="", fmt="%.17g")
 
     def to_mat(self, path: str | os.PathLike) -> None:
         """The Dymola / OpenModelica v4 result layout ("binTrans"), readable by DyMat and OMPython.

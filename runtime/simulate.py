@@ -13,6 +13,7 @@ import numpy as np
 
 from .base import DaeSolver
 from .events import EventError, initial_event, initialize_consistently
+from .faults import first_nonfinite_output, value_text
 from .initialization import InitializationError
 from .loop import Run
 from .result import SimulationResult
@@ -90,38 +91,81 @@ def output_grid(t0: float, t1: float, interval: float | None, points: int | None
 
 
 class _Recorder:
-    """Collects y and y' at the output grid as the solver advances."""
+    """Collects y and y' at the output grid as the solver advances.
+
+    Storage grows with the results (doubling from `FIRST_CAPACITY` columns), so a long grid costs
+    memory only as far as the run gets: a run that fails, or is interrupted, early on a grid of
+    millions of points has allocated little. A step that spans many output times is recorded in
+    blocks of `BLOCK` times, so an interrupt never waits for one huge array operation.
+    """
+
+    FIRST_CAPACITY = 1024
+    BLOCK = 4096
 
     def __init__(self, grid: np.ndarray, n: int, p: np.ndarray):
         self.grid = grid
-        self.y = np.zeros((n, len(grid)))
-        self.yp = np.zeros((n, len(grid)))
-        self.p = np.repeat(np.asarray(p, float)[:, None], len(grid), axis=1)
+        self.p0 = np.asarray(p, float)
+        capacity = min(len(grid), self.FIRST_CAPACITY)
+        self._y = np.zeros((n, capacity))
+        self._yp = np.zeros((n, capacity))
+        self._p = np.repeat(self.p0[:, None], capacity, axis=1)
         """Parameters per output time: the discrete variables among them change at events."""
         self.count = 0
 
+    @property
+    def y(self) -> np.ndarray:
+        return self._y
+
+    @property
+    def yp(self) -> np.ndarray:
+        return self._yp
+
+    @property
+    def p(self) -> np.ndarray:
+        return self._p
+
+    def _reserve(self, stop: int) -> None:
+        """Room for columns up to `stop` (grown by doubling, never past the grid)."""
+        capacity = self._y.shape[1]
+        if stop <= capacity:
+            return
+        new = min(max(stop, 2 * capacity), len(self.grid))
+        self._y = _grown(self._y, new, 0.0)
+        self._yp = _grown(self._yp, new, 0.0)
+        self._p = _grown(self._p, new, None, self.p0)
+
     def record_first(self, y: np.ndarray, yp: np.ndarray, p: np.ndarray | None = None) -> None:
-        self.y[:, 0], self.yp[:, 0] = y, yp
+        self._y[:, 0], self._yp[:, 0] = y, yp
         if p is not None:
-            self.p[:, 0] = p
+            self._p[:, 0] = p
         self.count = 1
 
     def overwrite_last(self, t: float, y: np.ndarray, yp: np.ndarray, p: np.ndarray) -> None:
         """At an event on an output time, show the value after the event there (the right limit)."""
         if self.count and abs(self.grid[self.count - 1] - t) <= 1e-12 * max(1.0, abs(t)):
             k = self.count - 1
-            self.y[:, k], self.yp[:, k], self.p[:, k] = y, yp, p
+            self._y[:, k], self._yp[:, k], self._p[:, k] = y, yp, p
 
     def record_step(self, dense, t_new: float, p: np.ndarray | None = None) -> None:
         if self.count >= len(self.grid) or t_new < self.grid[self.count]:
             return  # most steps end before the next output time (the common case, kept cheap)
         stop = int(np.searchsorted(self.grid, t_new, side="right"))
-        if stop > self.count:
-            y, yp = dense(self.grid[self.count:stop])
-            self.y[:, self.count:stop], self.yp[:, self.count:stop] = y, yp
+        while self.count < stop:
+            end = min(stop, self.count + self.BLOCK)
+            self._reserve(end)
+            y, yp = dense(self.grid[self.count:end])
+            self._y[:, self.count:end], self._yp[:, self.count:end] = y, yp
             if p is not None:
-                self.p[:, self.count:stop] = np.asarray(p, float)[:, None]
-            self.count = stop
+                self._p[:, self.count:end] = np.asarray(p, float)[:, None]
+            self.count = end
+
+
+def _grown(array: np.ndarray, columns: int, fill, column_fill: np.ndarray | None = None) -> np.ndarray:
+    """`array` with more columns, the new ones `fill` (or the vector `column_fill` in each)."""
+    out = np.empty((array.shape[0], columns))
+    out[:, :array.shape[1]] = array
+    out[:, array.shape[1]:] = fill if column_fill is None else column_fill[:, None]
+    return out
 
 
 def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str = "bdf",
@@ -152,6 +196,9 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
     except (InitializationError, EventError) as exc:
         timings["initialize"] = time.perf_counter() - start
         return _result(system, recorder, p, u, "failed", f"{exc} (at t={t0:.10g})", t0, {}, timings, [])
+    except KeyboardInterrupt:
+        return _result(system, recorder, p, u, "interrupted", f"interrupted at t={t0:.10g} (initialization)",
+                       t0, {}, timings, [])
     timings["initialize"] = time.perf_counter() - start
     recorder.record_first(y0, yp0, p)
     if message is not None:  # terminate() in `when initial()`
@@ -168,33 +215,50 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
                    first_step=first_step, algebraic_error_test=algebraic_error_test)
 
     run = Run(make_solver, system, t0, t1, y0, yp0, p, u, recorder)
-    status, message = run.run()
+    try:
+        status, message = run.run()
+    except KeyboardInterrupt:  # Ctrl-C: the results so far are the result, marked as such
+        status, message = "interrupted", f"interrupted at t={run.t:.10g}"
     timings["integrate"] = time.perf_counter() - start
     return _result(system, recorder, run.p, u, status, message, run.t, run.stats(), timings, run.events)
 
 
 def _result(system: DAESystem, recorder: _Recorder, p: np.ndarray, u: Callable, status: str, message: str,
             t_reached: float, stats: dict, timings: dict, events: list) -> SimulationResult:
-    """Assemble the SimulationResult from the recorded y, y' (outputs evaluated here)."""
+    """Assemble the SimulationResult from the recorded y, y' (outputs evaluated here).
+
+    An output that is not finite at some output time ends the result before that time, as a
+    failure naming the variable (`runtime.faults`): a run never reports success over NaN.
+    """
     start = time.perf_counter()
     m = recorder.count
     t = recorder.grid[:m]
     y, yp, pt = recorder.y[:, :m], recorder.yp[:, :m], recorder.p[:, :m]
     names = list(system.names)
+    seen = set(names) | set(system.param_names[slice(*system.discrete)])
+    keep = [i for i, name in enumerate(system.output_names) if name not in seen]
+    values = None
+    if keep and system.outputs is not None:
+        values = np.zeros((len(keep), 0))
+        if m:
+            values = np.column_stack([np.asarray(system.outputs(t[j], y[:, j], yp[:, j], pt[:, j], u(t[j])),
+                                                 float) for j in range(m)])[keep]
+        fault = first_nonfinite_output(values)
+        if fault is not None:
+            column, row = fault
+            name = system.output_names[keep[row]]
+            status, t_reached = "failed", float(t[column])
+            message = (f"error[ER004]: `{name}` is {value_text(values[row, column])} at t={t_reached:.10g}; "
+                       "the results end before that time")
+            m, t = column, t[:column]
+            y, yp, pt, values = y[:, :m], yp[:, :m], pt[:, :m], values[:, :m]
     rows = [y]
     d0, d1 = system.discrete
     if d1 > d0:
         rows.append(pt[d0:d1])
         names += list(system.param_names[d0:d1])
-    seen = set(names)
-    keep = [i for i, name in enumerate(system.output_names) if name not in seen]
-    if keep and system.outputs is not None and m:
-        values = np.column_stack([np.asarray(system.outputs(t[j], y[:, j], yp[:, j], pt[:, j], u(t[j])), float)
-                                  for j in range(m)])
-        rows.append(values[keep])
-        names += [system.output_names[i] for i in keep]
-    elif keep and system.outputs is not None:
-        rows.append(np.zeros((len(keep), 0)))
+    if values is not None:
+        rows.append(values)
         names += [system.output_names[i] for i in keep]
     seen = set(names)
     param_keep = [i for i, name in enumerate(system.param_names) if name not in seen]

@@ -59,6 +59,9 @@ class AssertInfo:
 
     message: str
     location: str = ""
+    kind: str = "assert"
+    """`assert` (the model's), `domain` (an argument inside its function's domain, MLS §3.7) — both
+    violated when their value is < 0 — or `sign` (a denominator: violated when it changes sign)."""
 
 
 @dataclass
