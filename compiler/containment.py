@@ -71,6 +71,8 @@ class SizeBudget:
         self.limit = limit
         self.spent = 0
         self.exhausted = False
+        self.largest = (0, "")
+        """(elements, name) of the largest declaration so far, for the message."""
 
     def spend(self, dims: tuple[int, ...], comp: ast.Component) -> None:
         """Count the instances of declaration `comp` with sizes `dims` (`()` for one); EI012 past the limit."""
@@ -84,8 +86,11 @@ class SizeBudget:
         if self.exhausted:
             raise AlreadyReported(comp.name)
         self.spent += count
+        self.largest = max(self.largest, (count, comp.name))
         if self.spent > self.limit:
             self.exhausted = True
+            biggest = f" (`{self.largest[1]}` alone has {element_count_text(self.largest[0])})" \
+                if self.largest[0] > 1 and self.largest[1] != comp.name else ""
             raise StructuralError("EI012", f"the model has more than {element_count_text(self.limit)} "
-                                  f"components and variables; `{comp.name}` passes the limit", comp.span,
+                                  f"components and variables{biggest}; `{comp.name}` passes the limit", comp.span,
                                   (Note("MPH_MAX_ELEMENTS or --max-elements raises the limit"),))

@@ -30,6 +30,10 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI007 | a parameter without a value where its value is needed |
 | EI008 | a binding whose array shape does not match the declaration |
 | EI009 | a modifier naming an element or attribute that does not exist |
+| EI010 | a class containing itself, directly or through other components (the chain is shown) |
+| EI011 | components nested deeper than the limit (`lang/limits.py`) |
+| EI012 | an array, range or model with more elements than the limit |
+| EI013 | a parameter or constant bound to an expression of `time` or of variables |
 | EF001 | no model, or several candidate models and no `-m` |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |
@@ -172,6 +176,7 @@ class Flattener:
         self.equations += result.equations
         self._check_inputs(result.unsourced_inputs)
         self._mark_when_targets()
+        self._check_parameter_bindings()
         settings = self._experiment(root.cls)
         self.errors = self.builder.errors + self.errors
         if self.errors:
@@ -611,6 +616,21 @@ class Flattener:
             self.error("EF004", f"input `{leaf.path}` of `{owner}` has no source: connect it or give it a value",
                        component.span if component is not None and owner else leaf.span,
                        Note(f"`{leaf.path}` is declared here", leaf.span))
+
+    def _check_parameter_bindings(self) -> None:
+        """EI013: a parameter or constant bound to an expression of `time` or of variables (MLS §3.8)."""
+        fixed = (Variability.PARAMETER, Variability.CONSTANT)
+        for variable in self.variables.values():
+            if variable.variability not in fixed or not isinstance(variable.binding, se.Basic):
+                continue
+            varying = sorted(s.name for s in variable.binding.free_symbols
+                             if s == symbolic.TIME or s.name not in self.variables
+                             or self.variables[s.name].variability not in fixed)
+            if varying:
+                self.error("EI013", f"the {variable.variability.value} `{variable.name}` is bound to an expression "
+                           f"of {', '.join(f'`{n}`' for n in varying[:3])}, which varies during the simulation",
+                           variable.span, Note("a parameter's value must be known before the simulation starts; "
+                                               "declare it as a variable with an equation instead"))
 
     def _mark_when_targets(self) -> None:
         """A Real assigned in a `when` is discrete (Modelica §3.8.3)."""

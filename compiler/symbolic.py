@@ -430,7 +430,7 @@ def _apply_binary(node: ast.BinaryOp, left, right):
     if op in ("/", "./"):
         return _divide(left, right, node.span)
     if op == "*":
-        return _multiply(left, right)
+        return _multiply(left, right, node.span)
     if op in ("^", ".^"):
         return _power(left, right, elementwise=op == ".^", node=node)
     raise SymbolicError(f"unsupported operator `{op}`", node.span)
@@ -460,11 +460,14 @@ def _divide(left, right, span):
     return left / right
 
 
-def _multiply(left, right):
+def _multiply(left, right, span=None):
     """Modelica `*`: scalar product, vector dot, matrix-vector and matrix-matrix products."""
     if isinstance(left, np.ndarray) and isinstance(right, np.ndarray):
-        product = np.dot(left, right)
-        return product
+        inner = (left.shape[-1], right.shape[0] if right.ndim > 1 else right.shape[-1])
+        if left.ndim > 2 or right.ndim > 2 or inner[0] != inner[1]:
+            raise SymbolicError(f"`*` cannot multiply arrays of sizes {_shape_text(left.shape)} and "
+                                f"{_shape_text(right.shape)}", span, "EF008")
+        return np.dot(left, right)
     return left * right
 
 
@@ -491,11 +494,22 @@ def _scalar_power(base, exponent, node):
     """`base ^ exponent`: exact for integers of moderate size, a real number or an error otherwise."""
     if api.kind(base) == api.INTEGER and api.kind(exponent) == api.INTEGER and base != 0 \
             and abs(int(exponent)) * max(int(abs(base)).bit_length(), 1) > MAX_EXACT_POWER_BITS:
-        return se.Float(_float_power(float(base), float(exponent)))
+        return _finite_or_error(se.Float(_float_power(float(base), float(exponent))), node)
     try:
-        return real_or_error(base ** exponent, node)
+        value = real_or_error(base ** exponent, node)
     except (RuntimeError, ZeroDivisionError) as err:  # symengine refusing 0^-1 and the like
         raise SymbolicError(f"`{base}^{exponent}` is not a real number", node.span) from err
+    return _finite_or_error(value, node)
+
+
+def _finite_or_error(value, node):
+    """A constant result that no double can hold (`10^400`) is an error where it is written."""
+    if isinstance(value, se.Basic) and api.kind(value) in (api.INTEGER, api.RATIONAL, api.FLOAT) \
+            and not np.isfinite(float(value)):
+        from ..lang.printer import print_expr
+
+        raise SymbolicError(f"`{print_expr(node)}` is too large for a Real (about 1.8e308 at most)", node.span)
+    return value
 
 
 def _float_power(base: float, exponent: float) -> float:
@@ -692,6 +706,8 @@ def _call(conv: Converter, node: ast.Call):
     if name == "noEvent":
         _arity(node, args, 1)
         return _no_event(args[0])
+    if name == "sample" and len(args) == 2 and api.is_number(args[1]) and not float(args[1]) > 0:
+        raise SymbolicError(f"the interval of `sample` must be positive, not {float(args[1]):g}", node.span)
     if name in _OPAQUE:
         return function(name)(*[as_number(a) for a in args])
     if conv.structural is not None and name in _SIZE_ARGUMENTS:
@@ -774,10 +790,16 @@ def _div(x, y):
     return se.sign(quotient) * se.floor(se.Abs(quotient))
 
 
-def _binary_math(fn):
+def _binary_math(fn, divides: bool = False):
     def apply(node, args):
         _arity(node, args, 2)
-        return _lift(lambda a, b: fn(as_number(a), as_number(b)), args[0], args[1])
+
+        def checked(a, b):
+            a, b = as_number(a), as_number(b)
+            if divides and api.is_number(b) and b == 0:
+                raise SymbolicError(f"`{node.func.dotted}` by zero", node.span)
+            return real_or_error(fn(a, b), node)
+        return _lift(checked, args[0], args[1])
     return apply
 
 
@@ -802,7 +824,24 @@ def _int_arg(node, value) -> int:
     except (TypeError, RuntimeError) as err:
         raise SymbolicError(f"`{node.func.dotted}` needs integer arguments known while flattening",
                             node.span) from err
+    if not as_float.is_integer():
+        raise SymbolicError(f"`{node.func.dotted}` needs integer arguments, not {as_float:g}", node.span)
     return int(as_float)
+
+
+def _size_args(node, values, least: int = 0) -> tuple[int, ...]:
+    """Array sizes given to `fill`, `zeros`, `ones`, `identity`, `linspace`: integers >= `least`,
+    whose product stays within the element limit."""
+    sizes = tuple(_int_arg(node, v) for v in values)
+    if any(size < least for size in sizes):
+        raise SymbolicError(f"`{node.func.dotted}` needs sizes of at least {least}, got "
+                            + ", ".join(map(str, sizes)), node.span, "EI004")
+    count, most = int(np.prod([float(n) for n in sizes])) if sizes else 1, limits.current().elements
+    if count > most:
+        raise SymbolicError(f"`{node.func.dotted}` would build {element_count_text(count)} elements; the limit "
+                            f"is {element_count_text(most)} (MPH_MAX_ELEMENTS or --max-elements raises it)",
+                            node.span, "EI012")
+    return sizes
 
 
 def _sum(node, args):
@@ -837,11 +876,14 @@ def _filled(shape, value):
 
 
 def _fill(node, args):
-    return _filled(tuple(_int_arg(node, a) for a in args[1:]), args[0])
+    if len(args) < 2:
+        raise SymbolicError("`fill` needs a value and at least one size", node.span)
+    return _filled(_size_args(node, args[1:]), args[0])
 
 
 def _identity(node, args):
-    n = _int_arg(node, args[0])
+    _arity(node, args, 1)
+    n = _size_args(node, [args[0], args[0]])[0]
     out = _filled((n, n), se.Integer(0))
     for i in range(n):
         out[i, i] = se.Integer(1)
@@ -850,6 +892,9 @@ def _identity(node, args):
 
 def _cross(node, args):
     a, b = _array_arg(node, args, 0), _array_arg(node, args, 1)
+    if a.shape != (3,) or b.shape != (3,):
+        raise SymbolicError(f"`cross` needs two vectors of 3 elements, got {_shape_text(a.shape)} and "
+                            f"{_shape_text(b.shape)}", node.span, "EF008")
     out = np.empty(3, dtype=object)
     out[0] = a[1] * b[2] - a[2] * b[1]
     out[1] = a[2] * b[0] - a[0] * b[2]
@@ -858,7 +903,8 @@ def _cross(node, args):
 
 
 def _linspace(node, args):
-    n = _int_arg(node, args[2])
+    _arity(node, args, 3)
+    n = _size_args(node, [args[2]], least=2)[0]
     out = np.empty(n, dtype=object)
     for i in range(n):
         out[i] = args[0] + (args[1] - args[0]) * se.Integer(i) / se.Integer(max(n - 1, 1))
@@ -878,12 +924,12 @@ def _vector(node, args):
 _ARRAY_AND_BINARY = {
     "pre": lambda node, args: pre_value(args[0], node.span),
     "min": _min_max(se.Min), "max": _min_max(se.Max),
-    "mod": _binary_math(_mod), "rem": _binary_math(lambda x, y: x - _div(x, y) * y),
-    "div": _binary_math(_div), "atan2": _binary_math(se.atan2),
+    "mod": _binary_math(_mod, True), "rem": _binary_math(lambda x, y: x - _div(x, y) * y, True),
+    "div": _binary_math(_div, True), "atan2": _binary_math(se.atan2),
     "sum": _sum, "product": _product, "size": _size,
     "ndims": lambda node, args: se.Integer(np.ndim(args[0])),
-    "ones": lambda node, args: _filled(tuple(_int_arg(node, a) for a in args), se.Integer(1)),
-    "zeros": lambda node, args: _filled(tuple(_int_arg(node, a) for a in args), se.Integer(0)),
+    "ones": lambda node, args: _filled(_size_args(node, args), se.Integer(1)),
+    "zeros": lambda node, args: _filled(_size_args(node, args), se.Integer(0)),
     "fill": _fill, "identity": _identity,
     "transpose": lambda node, args: _array_arg(node, args).T.copy(),
     "cross": _cross, "linspace": _linspace, "scalar": _scalar, "vector": _vector,
@@ -944,6 +990,8 @@ def _print(expr) -> tuple[str, int]:
 
 
 def _print_number(expr) -> tuple[str, int]:
+    if api.kind(expr) not in api.REAL_NUMBERS:  # zoo, nan, I: only in messages about them
+        return f"({expr})", _PREC_ATOM
     if expr.is_Integer:
         value = int(expr)
         return str(value), _PREC_ATOM if value >= 0 else _PREC_ADD
@@ -962,11 +1010,15 @@ def _wrap(expr, minimum: int) -> str:
 
 def _is_negative_term(term) -> bool:
     if term.is_Number:
-        return float(term) < 0
+        return _negative_number(term)
     if api.kind(term) == api.MUL:
-        coefficient = term.args[0]
-        return coefficient.is_Number and float(coefficient) < 0
+        return _negative_number(term.args[0])
     return False
+
+
+def _negative_number(expr) -> bool:
+    """Whether `expr` is a real number below 0 (never asks `float` of zoo or a complex number)."""
+    return api.kind(expr) in api.REAL_NUMBERS and float(expr) < 0
 
 
 def _print_add(expr) -> tuple[str, int]:
@@ -987,7 +1039,7 @@ def _print_mul(expr) -> tuple[str, int]:
     sign = ""
     for factor in expr.args:
         if factor.is_Number:
-            if float(factor) < 0:
+            if _negative_number(factor):
                 sign, factor = "-", -factor
             if factor == 1:
                 continue
@@ -998,7 +1050,7 @@ def _print_mul(expr) -> tuple[str, int]:
                 denominator.append(den)
                 continue
             numerator.append(factor)
-        elif api.kind(factor) == api.POW and factor.args[1].is_Number and float(factor.args[1]) < 0:
+        elif api.kind(factor) == api.POW and _negative_number(factor.args[1]):
             base, exponent = factor.args
             denominator.append(base if exponent == -1 else se.Pow(base, -exponent))
         else:
@@ -1019,7 +1071,7 @@ def _print_pow(expr) -> tuple[str, int]:
         return f"exp({_print(exponent)[0]})", _PREC_ATOM
     if exponent == se.Rational(1, 2):
         return f"sqrt({_print(base)[0]})", _PREC_ATOM
-    if exponent.is_Number and float(exponent) < 0:
+    if _negative_number(exponent):
         return f"1/{_wrap(se.Pow(base, -exponent), _PREC_POW)}", _PREC_MUL
     return f"{_wrap(base, _PREC_POW + 1)}^{_wrap(exponent, _PREC_POW + 1)}", _PREC_POW
 

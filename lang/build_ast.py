@@ -9,6 +9,7 @@ reduction. `callbacks_for(lark, builder)` gives the reduction function of every 
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 from lark import Lark
@@ -18,8 +19,15 @@ from .engine import Tok as Token
 from .diagnostics import DiagnosticSink
 from .source import Span
 
+MAX_INTEGER_DIGITS = 309
+"""An integer literal with more digits than this is beyond any Real (Python would also refuse
+to convert one of over 4,300 digits)."""
 UNSUPPORTED_PREFIXES = {"REDECLARE", "INNER", "OUTER", "REPLACEABLE", "STREAM", "EXPANDABLE", "OPERATOR"}
 OUTSIDE = "is not supported by mphlang (Modelica feature outside the .mph subset)"
+
+
+def _abbreviated(text: str) -> str:
+    return text if len(text) <= 24 else f"{text[:10]}...{text[-6:]}"
 
 
 # ---------------------------------------------------------------- intermediate values
@@ -631,7 +639,12 @@ class AstBuilder:
 
     def number(self, span, children):
         text = children[0].value
-        if "." in text or "e" in text or "E" in text:
+        real = "." in text or "e" in text or "E" in text
+        if real and not math.isfinite(float(text)) or not real and len(text.lstrip("0")) > MAX_INTEGER_DIGITS:
+            self.sink.error("EP019", f"the number `{_abbreviated(text)}` is too large (a Real goes up to about "
+                            "1.8e308)", span)
+            return ast.Number(0.0 if real else 0, not real, span=span)
+        if real:
             return ast.Number(float(text), False, span=span)
         return ast.Number(int(text), True, span=span)
 

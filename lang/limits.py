@@ -32,8 +32,10 @@ from dataclasses import dataclass, fields, replace
 class Limits:
     """The limits in force (see the module docstring)."""
 
-    elements: int = 10_000_000
-    """Scalar elements of one array or range, and scalar variables of one model."""
+    elements: int = 1_000_000
+    """Scalar elements of one array or range, and components and variables of one model. A scalar
+    variable with its equation takes about 2 KB through flattening (measured: 300 MB for 100,000),
+    so the default keeps a check of the largest model allowed near 2 GB."""
     nesting: int = 200
     """Parser stack entries (each parenthesis, call, array brace or block adds about one)."""
     instance_depth: int = 64

@@ -23,6 +23,7 @@ Error codes of the parse stage (`EP`):
 | EP016 | chained non-associative operator (`a^b^c`, `a < b < c`)              |
 | EP017 | positional argument after a named one                                |
 | EP018 | constructs nested deeper than the parser's limit (`lang/limits.py`)    |
+| EP019 | a number literal too large for a Real                                 |
 
 Recovery: after an error the caller repairs the text (inserts the missing `;`, or blanks the
 statement around the error up to the next `;`, keeping line breaks so positions stay valid) and

@@ -400,7 +400,7 @@ def _add_model_args(sub, file_required: bool = True) -> None:
                      help="an extra library root (repeatable); FILE's folder and library/ are searched too")
     sub.add_argument("--max-elements", type=_count, default=None, metavar="N",
                      help="largest number of scalar elements of one array, range or model "
-                          "(default 10,000,000 or $MPH_MAX_ELEMENTS)")
+                          "(default 1,000,000 or $MPH_MAX_ELEMENTS)")
 
 
 def _count(text: str) -> int:

@@ -77,26 +77,70 @@ def failure_message(system: DAESystem, solver, failure: str, p, u) -> str:
     that are not finite."""
     point = getattr(solver, "bad_point", None)
     index = _violated_domain(system, point, p, u)
+    if index is None and point is not None:
+        index = _changed_sign(system, (solver.t, solver.y, solver.yp), point, p, u)
     if index is not None:
         return (violation_message(system, index, solver.t)
                 + f"; the solver cannot step past it ({failure})")
     detail = _residual_detail(system, *point, p, u) if point is not None else ""
+    detail += _near_pole(system, (solver.t, solver.y, solver.yp), p, u)
     return f"error[ER002]: simulation failed at t={solver.t:.10g}: {failure}{detail}"
+
+
+NEAR_ZERO = 1e-8
+"""A denominator this close to 0 where the solver gave up is the likely reason (a pole ahead)."""
+
+
+def _near_pole(system: DAESystem, point, p, u) -> str:
+    """`; probably: division by zero ...` when a denominator is nearly 0 at `point`."""
+    values = _assert_values(system, point, p, u)
+    if values is None:
+        return ""
+    for index, info in enumerate(system.asserts[:values.size]):
+        if getattr(info, "kind", "assert") == "sign" and abs(values[index]) < NEAR_ZERO:
+            where = f" ({info.location})" if info.location else ""
+            return f"; probably: {info.message}, it is {values[index]:.3g} here{where}"
+    return ""
 
 
 def _violated_domain(system: DAESystem, point, p, u) -> int | None:
     """The first domain guard violated at `point` = (t, y, y'), or None."""
+    values = _assert_values(system, point, p, u)
+    if values is None:
+        return None
+    kinds = [getattr(info, "kind", "assert") for info in system.asserts]
+    bad = [i for i in np.flatnonzero(values < 0) if i < len(kinds) and kinds[i] == "domain"]
+    return int(bad[0]) if bad else None
+
+
+def _changed_sign(system: DAESystem, good, bad, p, u) -> int | None:
+    """The first sign guard (a denominator) whose sign differs between the points `good` and `bad`."""
+    before, after = _assert_values(system, good, p, u), _assert_values(system, bad, p, u)
+    if before is None or after is None:
+        return None
+    kinds = [getattr(info, "kind", "assert") for info in system.asserts]
+    changed = [i for i in np.flatnonzero(np.sign(before) != np.sign(after))
+               if i < len(kinds) and kinds[i] == "sign" and np.isfinite(before[i])]
+    return int(changed[0]) if changed else None
+
+
+def _assert_values(system: DAESystem, point, p, u) -> np.ndarray | None:
     if point is None or system.assert_values is None:
         return None
     t, y, yp = point
     try:
         with np.errstate(all="ignore"):
-            values = np.asarray(system.assert_values(t, y, yp, p, u(t)), dtype=float)
+            return np.asarray(system.assert_values(t, y, yp, p, u(t)), dtype=float)
     except (ArithmeticError, ValueError, TypeError):
         return None
-    kinds = [getattr(info, "kind", "assert") for info in system.asserts]
-    bad = [i for i in np.flatnonzero(values < 0) if i < len(kinds) and kinds[i] == "domain"]
-    return int(bad[0]) if bad else None
+
+
+def initialization_hint(system: DAESystem, t: float, p, u) -> str:
+    """`; probably: ...` when the start values violate a domain guard (a failed initialization)."""
+    index = _violated_domain(system, (t, np.asarray(system.y0, float), np.asarray(system.yp0, float)), p, u)
+    if index is None:
+        return ""
+    return "; probably: " + violation_message(system, index, t).split("]: ", 1)[1]
 
 
 def _residual_detail(system: DAESystem, t, y, yp, p, u) -> str:

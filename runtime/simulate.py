@@ -13,7 +13,7 @@ import numpy as np
 
 from .base import DaeSolver
 from .events import EventError, initial_event, initialize_consistently
-from .faults import first_nonfinite_output, value_text
+from .faults import first_nonfinite_output, initialization_hint, value_text
 from .initialization import InitializationError
 from .loop import Run
 from .result import SimulationResult
@@ -195,7 +195,8 @@ def simulate(system: DAESystem, t0: float = 0.0, t1: float = 1.0, *, solver: str
         y0, yp0, p, message = initial_event(system, t0, t1, y0, yp0, p, u)
     except (InitializationError, EventError) as exc:
         timings["initialize"] = time.perf_counter() - start
-        return _result(system, recorder, p, u, "failed", f"{exc} (at t={t0:.10g})", t0, {}, timings, [])
+        hint = initialization_hint(system, t0, p, u)
+        return _result(system, recorder, p, u, "failed", f"{exc} (at t={t0:.10g}){hint}", t0, {}, timings, [])
     except KeyboardInterrupt:
         return _result(system, recorder, p, u, "interrupted", f"interrupted at t={t0:.10g} (initialization)",
                        t0, {}, timings, [])

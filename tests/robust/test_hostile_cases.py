@@ -80,8 +80,15 @@ def test_07_range_to_infinity(tmp_path):
     path = write(tmp_path, "model M\n  Real x;\nequation\n  for i in 1:1e309 loop\n    x = time;\n"
                            "  end for;\nend M;\n")
     message = compile_error(path)
-    assert located(message, path, "EI005", 4)
-    assert "not a finite number" in message
+    assert located(message, path, "EP019", 4)
+    assert "the number `1e309` is too large" in message
+
+
+def test_07_range_to_a_huge_bound(tmp_path):
+    path = write(tmp_path, "model M\n  Real x;\nequation\n  for i in 1:10^300 loop\n    x = time;\n"
+                           "  end for;\nend M;\n")
+    message = compile_error(path)
+    assert located(message, path, "EI012", 4) and "elements; the limit is 1,000,000" in message
 
 
 def test_07_very_long_unknown_name(tmp_path):
@@ -135,7 +142,7 @@ def test_04_billion_element_array(tmp_path):
     path = write(tmp_path, "model M\n  Real arr[1000000000];\nend M;\n")
     message = compile_error(path)
     assert located(message, path, "EI012", 2)
-    assert "`arr` would have 1,000,000,000 elements; the limit is 10,000,000" in message
+    assert "`arr` would have 1,000,000,000 elements; the limit is 1,000,000" in message
 
 
 def test_04_model_containing_itself(tmp_path):
