@@ -26,7 +26,6 @@ import symengine as se
 from . import symbolic
 from . import symengine_api as api
 from .flat import FlatEquation, FlatModel
-from .pycode import UnsupportedExpression
 from .structure.alias import substitute
 
 DOMAIN = "domain"
@@ -120,17 +119,14 @@ def _where(equation: FlatEquation) -> str:
     return str(equation.span) if equation.span is not None else ""
 
 
-def guard_values(guards: list[Guard], mapping: dict, printer) -> list[tuple[Guard, object]]:
-    """(guard, runtime value) for each guard whose symbols all have a place in the generated code
-    (eliminated aliases substituted): 1/-1 for a condition that holds/fails, the denominator itself
-    for a sign guard. A guard that cannot be printed is left out: it never stops a build."""
+def guard_asserts(guards: list[Guard], mapping: dict, has_place) -> list[tuple[Guard, object]]:
+    """(guard, watched value) for each of `guards` whose symbols all satisfy `has_place(name)`
+    once eliminated aliases are substituted (`mapping`): the condition of a domain guard, the
+    denominator of a sign guard. A guard with a symbol that has no place in the solved system is
+    left out: it never stops a build."""
     kept = []
     for guard in guards:
         value = substitute(guard.value, mapping)
-        value = se.Piecewise((1.0, value), (-1.0, True)) if guard.kind == DOMAIN else value
-        try:
-            printer.print(value)
-        except (UnsupportedExpression, KeyError):
-            continue
-        kept.append((guard, value))
+        if all(has_place(s.name) for s in value.free_symbols):
+            kept.append((guard, value))
     return kept

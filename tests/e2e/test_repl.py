@@ -97,8 +97,8 @@ pexpect = pytest.importorskip("pexpect")
 
 
 @pytest.fixture
-def terminal(tmp_path):
-    env = dict(os.environ, MPH_CACHE_DIR=str(tmp_path / "cache"), MPLBACKEND="Agg",
+def terminal(tmp_path, mph_cache_dir):
+    env = dict(os.environ, MPH_CACHE_DIR=str(mph_cache_dir), MPLBACKEND="Agg",
                MPH_HISTORY=str(tmp_path / "history"), TERM="dumb", INPUTRC="/dev/null")
     env.pop("DISPLAY", None)
     command = mph_command()
@@ -130,6 +130,7 @@ def test_tab_completes_commands_and_variable_names(terminal):
     child.send("show l.\t\t")  # ambiguous: the second tab lists the candidates
     child.expect_exact("l.L")  # readline lists them sorted
     child.expect_exact("l.p.v")
+    child.expect_exact("mph> show l.")  # the line redrawn under the list: readline waits for keys again
     child.sendcontrol("c")  # abandons the line, not the session
     child.expect_exact("^C")
     child.expect_exact("mph> ")
