@@ -34,6 +34,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI011 | components nested deeper than the limit (`lang/limits.py`) |
 | EI012 | an array, range or model with more elements than the limit |
 | EI013 | a parameter or constant bound to an expression of `time` or of variables |
+| EI014 | a function call whose inlined value is nested deeper or is larger than the limits (`lang/limits.py`) |
 | EF001 | no model, or several candidate models and no `-m` |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |

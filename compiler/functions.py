@@ -21,6 +21,7 @@ import symengine as se
 from ..lang import ast
 from ..lang.diagnostics import Note
 from . import symbolic
+from .depth import DepthMeter
 from .instantiate import StructuralError
 from .lookup import ClassRef, closest
 
@@ -83,7 +84,7 @@ def call_function(builder, node: ast.Call, args: list, named: dict, lexical: Cla
     env = _bind_arguments(builder, info, node, args, named)
     if info.inlinable:
         _run(builder, info, info.statements, env)
-        return _output(info, env, node)
+        return _checked_depth(_output(info, env, node), cls, node)
     if structural:
         raise StructuralError("EI005", f"function `{cls.full_name}` cannot be evaluated while flattening "
                               "(its body is not straight-line)", node.span)
@@ -192,6 +193,21 @@ def _same(a, b) -> bool:
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return False
     return a is b or a == b
+
+
+_DEPTHS = DepthMeter()
+
+
+def _checked_depth(value, cls: ClassRef, node: ast.Call):
+    """`value`, unless inlining made it deeper or larger than the limits (EI014)."""
+    excess = _DEPTHS.exceeds(value)
+    if excess is None:
+        return value
+    measure, most = excess
+    what = f"nested more than {most:,} levels deep" if measure == "depth" else f"more than {most:,} terms large"
+    raise StructuralError("EI014", f"the inlined value of `{cls.full_name}(...)` is {what}", node.span,
+                          (Note("nested calls multiply the function's body; compute the inner calls into "
+                                f"variables, or raise MPH_MAX_EXPRESSION_{measure.upper()}"),))
 
 
 def _output(info: FunctionInfo, env: dict, node: ast.Call):

@@ -11,6 +11,7 @@ resource and is checked where the resource is spent, with the declaration in the
 | `instance_depth`  | components inside components (`a.b.c...`)                              | compiler: instantiate |
 | `extends_depth`   | `extends` chains (a base of a base of ...)                             | compiler: instantiate |
 | `expression_depth`| nesting of a symbolic expression built while flattening (inlined functions) | compiler: functions |
+| `expression_size` | nodes of such an expression as a tree (repeated subtrees counted each time) | compiler: functions |
 | `output_points`   | times on a simulation's output grid                                    | compiler: experiment |
 | `result_bytes`    | memory of one simulation's recorded results                            | mphlang: session |
 
@@ -42,8 +43,11 @@ class Limits:
     """Levels of components inside components."""
     extends_depth: int = 64
     """Classes in one chain of `extends`."""
-    expression_depth: int = 400
-    """Nesting of one symbolic expression (an inlined function body builds deep ones)."""
+    expression_depth: int = 150
+    """Nesting of one inlined function call's value (nested calls build deep ones); the generated
+    Python allows 200 nested parentheses, about one per level."""
+    expression_size: int = 200_000
+    """Nodes of one inlined function call's value as a tree (shared subtrees counted each time)."""
     output_points: int = 10_000_000
     """Times on a simulation's output grid (the experiment's or the command line's)."""
     result_bytes: int = 4 << 30
