@@ -61,7 +61,7 @@ import symengine as se
 
 from ..lang import ast
 from ..lang.memory import gc_paused
-from ..lang.diagnostics import CompileError, Diagnostic, Note
+from ..lang.diagnostics import CompileError, Diagnostic, Note, printable
 from ..lang.source import Span
 from . import experiment, symbolic
 from . import symengine_api as api
@@ -278,6 +278,9 @@ class Flattener:
         variability = _variability(leaf)
         binding = self._binding(leaf) if mod.binding is not None else None
         is_fixed_kind = variability in (Variability.PARAMETER, Variability.CONSTANT)
+        if isinstance(binding, str) and not (is_fixed_kind and leaf.cls.name == "String"):
+            self._string_binding(leaf, binding)
+            binding = None
         decl = leaf.decl
         self.variables[leaf.path] = FlatVariable(
             name=leaf.path, type_name=leaf.cls.name, variability=variability, causality=leaf.causality,
@@ -291,6 +294,22 @@ class Flattener:
         )
         if binding is not None and not is_fixed_kind:
             self._binding_equation(leaf, binding)
+
+    def _string_binding(self, leaf: Instance, text: str) -> None:
+        """EF101: a string bound to a number, or to a String variable that is not a parameter
+        (only String parameters and constants have a use: descriptions, file names)."""
+        shown = printable(text if len(text) <= 40 else text[:37] + "...")
+        span = leaf.mod.binding.expr.span or leaf.span
+        if (span, "string") in self._error_keys:
+            return  # one message per declaration, not per element of an array
+        self._error_keys.add((span, "string"))
+        name = leaf.path.rsplit("[", 1)[0] if leaf.path.endswith("]") else leaf.path
+        if leaf.cls.name != "String":
+            self.error("EF101", f"`{name}` is {_article(leaf.cls.name)} {leaf.cls.name}, but it is bound to "
+                       f"the string \"{shown}\"", span)
+        else:
+            self.error("EF101", f"the String `{leaf.path}` must be a parameter or a constant to have a value",
+                       leaf.span)
 
     def _attribute(self, leaf: Instance, name: str):
         bound = leaf.mod.children[name].binding
@@ -751,6 +770,10 @@ def _pairs(lhs, rhs, span: Span | None) -> list[tuple[object, object]]:
     if not (left_array and right_array):
         raise StructuralError("EF008", "an array equated to a scalar", span)
     return list(zip(lhs.flat, rhs.flat))
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1] in "AEIOU" else "a"
 
 
 def _variability(leaf: Instance) -> Variability:

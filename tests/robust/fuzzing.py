@@ -7,8 +7,10 @@ work in-process (`mphlang.load(...).check()`); one case in `SIMULATE_EVERY` that
 simulates a short stretch. Each run is under a CPU-time and memory budget (`run_case`).
 
 The outcome of a case is one of `OUTCOMES`. A correct compiler gives only `ok`, `error` (a
-`CompileError` whose diagnostics are all located), `simulated` and `sim-failed` (a failed
-simulation, with its message); `unlocated`, `internal`, `hang` and `memory` are bugs (crashes
+`CompileError` whose diagnostics are all located), `simulated`, `sim-failed` (a failed
+simulation, with its message) and `sim-slow` (a simulation still running when the CPU budget
+ran out, stopped as Ctrl-C stops it: it must return its partial results, marked interrupted,
+within `INTERRUPT_SECONDS`; a tiny rod in a mechanism makes the physics itself slow); `unlocated`, `internal`, `hang` and `memory` are bugs (crashes
 show only in `benchmarks/fuzz.py`, which runs cases in worker processes).
 
     python benchmarks/fuzz.py --n 100000            # outcome counts over 10^5 mutants
@@ -41,7 +43,9 @@ ELEMENTS = 20_000
 """The element limit of fuzz runs (the corpus needs a few hundred; a mutant may ask for 10^9)."""
 SIMULATE_EVERY = 8
 """One case in this many that checks is simulated too (codegen and a short run cost ~1 s)."""
-OUTCOMES = ("ok", "error", "simulated", "sim-failed", "unlocated", "internal", "hang", "memory", "crash")
+INTERRUPT_SECONDS = 0.5
+"""CPU time an interrupted simulation may take to return its partial results."""
+OUTCOMES = ("ok", "error", "simulated", "sim-failed", "sim-slow", "unlocated", "internal", "hang", "memory", "crash")
 BUGS = frozenset({"unlocated", "internal", "hang", "memory", "crash"})
 
 
@@ -285,7 +289,17 @@ def _check_and_run(path: Path, libs: list[str], simulate: bool) -> tuple[str, st
         return "internal", traceback.format_exc(limit=-8)
     if not simulate:
         return "ok", ""
-    return _simulate(model)
+    try:
+        _ = model.system  # compiled under the plain budget: only the run itself is interrupted
+    except CompileError as err:
+        return ("error", "") if all(d.span is not None for d in err.diagnostics) else ("unlocated", str(err))
+    except Exception:  # noqa: BLE001
+        return "internal", traceback.format_exc(limit=-8)
+    _BUDGET_STATE["interruptible"] = True
+    try:
+        return _simulate(model)
+    finally:
+        _BUDGET_STATE["interruptible"] = False
 
 
 def _simulate(model) -> tuple[str, str]:
@@ -297,14 +311,27 @@ def _simulate(model) -> tuple[str, str]:
         return ("error", "") if all(d.span is not None for d in err.diagnostics) else ("unlocated", str(err))
     except mphlang.ModelUsageError as err:
         return "sim-failed", str(err)
+    except KeyboardInterrupt:  # the run should have returned its partial results instead
+        return "internal", "Ctrl-C escaped the simulation:\n" + traceback.format_exc(limit=-8)
     except Exception:  # noqa: BLE001
         return "internal", traceback.format_exc(limit=-8)
+    if result.status == "interrupted":
+        return "sim-slow", result.message
     return ("simulated", "") if result.status != "failed" else ("sim-failed", result.message)
+
+
+_BUDGET_STATE: dict = {}
+"""`interruptible`: the CPU timer stops a simulation as Ctrl-C would (once) instead of failing the case."""
 
 
 def _budget():
     """Arm the CPU timer and the address-space cap; returns the function that disarms them."""
+    _BUDGET_STATE.update(interruptible=False)
+
     def expired(signum, frame):
+        if _BUDGET_STATE.pop("interruptible", False):  # a running simulation: Ctrl-C, then a short grace
+            signal.setitimer(signal.ITIMER_PROF, INTERRUPT_SECONDS)
+            raise KeyboardInterrupt
         raise _CpuExceeded()
 
     previous = signal.signal(signal.SIGPROF, expired)

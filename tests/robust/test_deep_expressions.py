@@ -1,4 +1,4 @@
-"""Inlined functions whose nested calls multiply depth or size: refused where built (EI014)."""
+"""Inlined functions whose nested calls multiply depth or size (EI014), and other causes the fuzzer found."""
 
 from __future__ import annotations
 
@@ -37,3 +37,18 @@ def test_too_deep_or_too_large_is_located(tmp_path, body, levels, message):
         mphlang.load(path, "Doubling").check()
     text = str(caught.value)
     assert f"{path}:2:57: error[EI014]" in text and message in text
+
+
+def test_string_bound_to_a_number_is_located(tmp_path):
+    """Found by the fuzzer (case 1417): `Real a[n] = "An array"` ended in a TypeError."""
+    path = tmp_path / "S.mph"
+    path.write_text('model S\n  Real a[3] = "An array";\n  parameter Real p = "x";\n  String s = "free";\n'
+                    '  parameter String f = "ok";\nequation\n  der(a) = ones(3);\nend S;\n')
+    with pytest.raises(CompileError) as caught:
+        mphlang.load(path).check()
+    text = str(caught.value)
+    assert f'{path}:2:15: error[EF101]: `a` is a Real, but it is bound to the string "An array"' in text
+    assert text.count("`a` is a Real") == 1  # once per declaration, not per element
+    assert f'{path}:3:22: error[EF101]: `p` is a Real, but it is bound to the string "x"' in text
+    assert f"{path}:4:10: error[EF101]: the String `s` must be a parameter or a constant" in text
+    assert "`f`" not in text
