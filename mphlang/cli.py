@@ -137,6 +137,9 @@ def _cmd_check(args) -> int:
     from .budget import budget
 
     with budget(args.time_limit, args.memory_limit, "mph check"):
+        if args.format == "structure":
+            print(_model(args).structured.pretty(), end="")
+            return 0
         report = _model(args).check()
     if args.format == "json":
         import json
@@ -469,8 +472,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     check = _command(commands, "check", common)
     _add_model_args(check)
-    check.add_argument("--format", choices=["text", "json"], default="text",
-                       help="text (default) or JSON (schema in the README)")
+    check.add_argument("--format", choices=["text", "json", "structure"], default="text",
+                       help="text (default), JSON (schema in the README), or every decision of the "
+                            "structure stage (states, dummy derivatives, state-selection groups, BLT blocks)")
     _add_budget_args(check)
     check.set_defaults(run=_cmd_check)
 
