@@ -12,7 +12,6 @@ import math
 from ..lang import ast, limits
 from ..lang.limits import element_count_text
 from ..lang.source import Span
-from . import symengine_api as api
 
 KNOWN = ("StartTime", "StopTime", "Tolerance", "Interval")
 """The experiment settings `mph simulate` reads (others are parsed and ignored, as Modelica tools do)."""
@@ -24,7 +23,10 @@ def real_value(value) -> float | None:
         return None
     if isinstance(value, (int, float)):
         number = float(value)
-    elif api.is_real_constant(value):
+        return number if math.isfinite(number) else None
+    from . import symengine_api as api  # here: a cached run checks its settings without symengine
+
+    if api.is_real_constant(value):
         number = api.real_constant(value)
     else:
         return None
