@@ -124,6 +124,7 @@ def print_python(ir: solveir.SolveIR) -> str:
             _start_function(ir, printer),
             _refine_function(ir, printer),
             _param_update_function(ir, printer),
+            _parameter_jacobian_source(ir, printer),
             event_source(ir, names, _function),
             _relation_values_function(ir, names),
             _metadata(ir),
@@ -250,6 +251,30 @@ def _jacobian_function(name: str, jac: solveir.Jacobian, n: int, printer: Printe
     ])
 
 
+def _parameter_jacobian_source(ir: solveir.SolveIR, printer: Printer) -> str:
+    """`param_jacobian` and `init_param_jacobian`: the IR's dF/dp and d(initial equations)/dp.
+
+    Values come in the order of PARAM_JACOBIAN_PATTERN = [rows, columns] (columns index p) like
+    the other Jacobians; `make_system` puts both into `DAESystem.jac_p`.
+    """
+    empty = solveir.ParameterJacobian((), (), ())
+    parts = []
+    for name, jac in (("param_jacobian", ir.parameter_jacobian or empty),
+                      ("init_param_jacobian", ir.init_parameter_jacobian or empty)):
+        exprs = list(jac.values)
+        table = IndexTable(f"_{name.upper()}_IX")
+        body = _vector_body(exprs, "_v", printer, table) if exprs else None
+        if body is None:
+            lines, values = _body(exprs, printer)
+            body, unpack = [*lines, f"    return np.array([{', '.join(values)}], dtype=float)"], _UNPACK
+        else:
+            body, unpack = [*body, "    return _v"], ARRAYS_LINE
+        parts += [*_table_lines(table), f"{name.upper()}_PATTERN = {_json_literal([list(jac.rows), list(jac.cols)])}",
+                  "", "", f"def {name}(t, y, yp, p, u):", unpack,
+                  *_guarded(body, f"np.full({len(exprs)}, nan)"), "", ""]
+    return "\n".join(parts).rstrip()
+
+
 def _json_literal(data) -> str:
     """Code reading `data` from one JSON string: compiling a string is much faster than list displays."""
     return f"json.loads({json.dumps(data, separators=(',', ':'))!r})"
@@ -364,6 +389,7 @@ def _metadata(ir: solveir.SolveIR) -> str:
         "discrete": [n_params, n_params + len(ir.discrete)],
         "relations": [relation_offset(ir), relation_offset(ir) + len(ir.relations)],
         "consistent_linear": ir.consistent_linear,
+        "structural": {name: what for name, what in ir.structural},
     }
     return f"METADATA = json.loads({json.dumps(meta)!r})"
 
@@ -374,10 +400,10 @@ def make_system(source=""):
     from dataclasses import replace
 
     try:
-        from mphlang.runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern, StateSet
+        from mphlang.runtime.system import AssertInfo, DAESystem, EventIndicator, ParameterJacobian, SparsityPattern, StateSet
         from mphlang.runtime.stateselect import realise
     except ImportError:  # a standalone copy written by `mph compile`
-        from mphlang_runtime.system import AssertInfo, DAESystem, EventIndicator, SparsityPattern, StateSet
+        from mphlang_runtime.system import AssertInfo, DAESystem, EventIndicator, ParameterJacobian, SparsityPattern, StateSet
         from mphlang_runtime.stateselect import realise
     meta = METADATA
     n = len(meta["names"])
@@ -418,6 +444,13 @@ def make_system(source=""):
         when_conditions=when_conditions if WHEN_INFO else None, when_actions=list(WHEN_ACTIONS),
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),
         relations=tuple(meta["relations"]), relation_values=relation_values,
+        structural_params=dict(meta.get("structural", {})),
+        jac_p=ParameterJacobian(
+            param_jacobian, SparsityPattern(np.array(PARAM_JACOBIAN_PATTERN[0], dtype=np.int64),
+                                            np.array(PARAM_JACOBIAN_PATTERN[1], dtype=np.int64), (n, len(p))),
+            init_param_jacobian, SparsityPattern(np.array(INIT_PARAM_JACOBIAN_PATTERN[0], dtype=np.int64),
+                                                 np.array(INIT_PARAM_JACOBIAN_PATTERN[1], dtype=np.int64),
+                                                 (n_init, len(p)))),
     )
     simplified = None
     if simplified_residual is not None:  # the model has homotopy(): its simplified system, same layout

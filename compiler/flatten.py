@@ -182,12 +182,13 @@ class Flattener:
         self.errors = self.builder.errors + self.errors
         if self.errors:
             raise CompileError(sorted(_unique(self.errors), key=_location))
+        structural = {name: what for name, what in self.builder.evaluated.items() if name in self.variables}
         return FlatModel(
             name=root.cls.full_name, variables=self.variables, equations=tuple(self.equations),
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
             functions=self.functions, experiment=settings,
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
-            structural=tuple(name for name in self.builder.structural() if name in self.variables),
+            structural=structural,
         )
 
     def error(self, code: str, message: str, span: Span | None, *notes: Note) -> None:

@@ -175,6 +175,9 @@ class Repl(cmd.Cmd):
             value = float(parts[1])
         except ValueError:
             raise ValueError(f"`{parts[1]}` is not a number") from None
+        from .session import check_parameters
+
+        check_parameters(model.system, {name: value})  # structural and bound parameters are refused here
         self.params[name] = value
         structural = name in model.structural_parameters()
         self.say(f"{name} = {value:g}" + (" (it shapes the model: the next simulate compiles it again)"
