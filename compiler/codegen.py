@@ -446,7 +446,7 @@ def make_system(source=""):
         experiment=dict(meta["experiment"]), state_sets=state_sets,
         event_indicators=[EventIndicator(d, loc) for d, loc in INDICATOR_INFO],
         indicators=indicators if INDICATOR_INFO else None,
-        asserts=[AssertInfo(m, loc, text) for (m, loc), text in zip(ASSERT_INFO, ASSERT_TEXTS)],
+        asserts=[AssertInfo(m, loc, kind, text) for (m, loc, kind), text in zip(ASSERT_INFO, ASSERT_TEXTS)],
         assert_values=assert_values if ASSERT_INFO else None,
         when_conditions=when_conditions if WHEN_INFO else None, when_actions=list(WHEN_ACTIONS),
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),

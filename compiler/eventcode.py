@@ -82,7 +82,8 @@ def event_source(ir, names, function_source, calls: dict | None = None) -> str:
     conditions_printer = EventPrinter(event_names, left=EventPrinter(left_names, initial="initial", calls=calls),
                                       initial="initial", calls=calls)
     actions_printer = EventPrinter(event_names, initial="initial", calls=calls)
-    asserts = [se.Piecewise((1.0, a.condition), (-1.0, True)) for a in ir.asserts]
+    asserts = [a.condition if a.kind == "sign" else se.Piecewise((1.0, a.condition), (-1.0, True))
+               for a in ir.asserts]
     parts = [
         function_source("indicators", [i.expression for i in ir.indicators], printer),
         "INDICATOR_INFO = " + repr([[i.description, i.location] for i in ir.indicators]),
@@ -90,7 +91,7 @@ def event_source(ir, names, function_source, calls: dict | None = None) -> str:
         _conditions_function(ir.whens, conditions_printer),
         _actions(ir.whens, names, actions_printer),
         function_source("assert_values", asserts, printer),
-        f"ASSERT_INFO = {[[a.message, a.location] for a in ir.asserts]!r}",
+        f"ASSERT_INFO = {[[a.message, a.location, a.kind] for a in ir.asserts]!r}",
         _assert_texts(ir.asserts, printer),
     ]
     return "\n\n\n".join(parts)

@@ -30,6 +30,11 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI007 | a parameter without a value where its value is needed |
 | EI008 | a binding whose array shape does not match the declaration |
 | EI009 | a modifier naming an element or attribute that does not exist |
+| EI010 | a class containing itself, directly or through other components (the chain is shown) |
+| EI011 | components nested deeper than the limit (`lang/limits.py`) |
+| EI012 | an array, range or model with more elements than the limit |
+| EI013 | a parameter or constant bound to an expression of `time` or of variables |
+| EI014 | a function call whose inlined value is nested deeper or is larger than the limits (`lang/limits.py`) |
 | EF001 | no model, or several candidate models and no `-m` |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |
@@ -40,6 +45,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF008 | the two sides of an equation have different shapes |
 | EF009 | the model is not balanced (equations against unknowns) |
 | EF010 | a component breaking the local balance rule (reported with EF009) |
+| EF011 | an experiment setting that cannot be simulated (StopTime before StartTime, Interval <= 0, too many output points) |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
 | EF103 | an index out of range |
@@ -58,9 +64,9 @@ import symengine as se
 
 from ..lang import ast
 from ..lang.memory import gc_paused
-from ..lang.diagnostics import CompileError, Diagnostic, Note
+from ..lang.diagnostics import CompileError, Diagnostic, Note, printable
 from ..lang.source import Span
-from . import arrays, astutil, symbolic
+from . import arrays, astutil, experiment, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import (
@@ -72,22 +78,23 @@ from .functions import call_function, call_outputs
 from .instantiate import (
     ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate, pick_element,
 )
-from .lookup import ClassRef, ClassWorld, closest
+from .lookup import ClassRef, ClassWorld, closest, extends_cycle
 
 
 def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | None = None,
-            check_balance: bool = True) -> FlatModel:
+            check_balance: bool = True, modifiers: dict[str, float] | None = None) -> FlatModel:
     """Flatten model `model_name` (dotted, e.g. `Circuits.RC`) of the given parsed file(s).
 
     `libs` are extra library roots (`--lib DIR`), searched before `MPHPATH`
     and the bundled library. With `check_balance`, an unbalanced model raises
-    EF009/EF010. Raises `CompileError` with all collected diagnostics.
+    EF009/EF010. `modifiers` ({"N": 2000}) modify the model as `Model(N = 2000)`.
+    Raises `CompileError` with all collected diagnostics.
     """
     modules = [module_or_modules] if isinstance(module_or_modules, ast.Module) else list(module_or_modules)
     with gc_paused():
         world = ClassWorld(modules, libs)
         cls = choose_model(modules, world, model_name)
-        tree = instantiate(cls, world, raise_errors=False)
+        tree = instantiate(cls, world, raise_errors=False, modifiers=modifiers)
         flat = Flattener(tree, world).run()
         if check_balance:
             from .balance import check_balance as check
@@ -106,7 +113,12 @@ def choose_model(modules: list[ast.Module], world: ClassWorld, model_name: str |
             _collect_models(world.top[cdef.name] if cdef.name in world.top else None, world, candidates)
     if len(candidates) == 1:
         return candidates[0]
-    names = ", ".join(f"`{c.full_name}`" for c in candidates) or "none"
+    cycle = next((d for d in (extends_cycle(c, world) for c in candidates) if d is not None), None)
+    if cycle is not None:  # a broken class makes the choice moot: report it whichever model was meant
+        raise CompileError([cycle])
+    names = ", ".join(f"`{c.full_name}`" for c in candidates[:10]) or "none"
+    if len(candidates) > 10:
+        names += f" and {len(candidates) - 10} more"
     span = modules[0].span if modules else None
     raise CompileError([Diagnostic(
         "EF001", "cannot choose the model to flatten: " +
@@ -179,16 +191,17 @@ class Flattener:
         self.equations += result.equations
         self._check_inputs(result.unsourced_inputs)
         self._mark_when_targets()
+        self._check_parameter_bindings()
+        settings = self._experiment(root.cls)
         self.errors = self.builder.errors + self.errors
         if self.errors:
             raise CompileError(sorted(_unique(self.errors), key=_location))
-        experiment = self._experiment(root.cls)
         structural = {name: what for name, what in self.builder.evaluated.items() if name in self.variables}
         return FlatModel(
             name=root.cls.full_name, variables=self.variables, equations=tuple(self.equations),
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
             functions=self.kept.functions, function_calls=self.kept.calls, delays=tuple(self.delays),
-            experiment=experiment,
+            experiment=settings,
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
             structural=structural,
         )
@@ -284,6 +297,9 @@ class Flattener:
         variability = _variability(leaf)
         binding = self._binding(leaf) if mod.binding is not None else None
         is_fixed_kind = variability in (Variability.PARAMETER, Variability.CONSTANT)
+        if isinstance(binding, str) and not (is_fixed_kind and leaf.cls.name == "String"):
+            self._string_binding(leaf, binding)
+            binding = None
         decl = leaf.decl
         self.variables[leaf.path] = FlatVariable(
             name=leaf.path, type_name=leaf.cls.name, variability=variability, causality=leaf.causality,
@@ -297,6 +313,22 @@ class Flattener:
         )
         if binding is not None and not is_fixed_kind:
             self._binding_equation(leaf, binding)
+
+    def _string_binding(self, leaf: Instance, text: str) -> None:
+        """EF101: a string bound to a number, or to a String variable that is not a parameter
+        (only String parameters and constants have a use: descriptions, file names)."""
+        shown = printable(text if len(text) <= 40 else text[:37] + "...")
+        span = leaf.mod.binding.expr.span or leaf.span
+        if (span, "string") in self._error_keys:
+            return  # one message per declaration, not per element of an array
+        self._error_keys.add((span, "string"))
+        name = leaf.path.rsplit("[", 1)[0] if leaf.path.endswith("]") else leaf.path
+        if leaf.cls.name != "String":
+            self.error("EF101", f"`{name}` is {_article(leaf.cls.name)} {leaf.cls.name}, but it is bound to "
+                       f"the string \"{shown}\"", span)
+        else:
+            self.error("EF101", f"the String `{leaf.path}` must be a parameter or a constant to have a value",
+                       leaf.span)
 
     def _attribute(self, leaf: Instance, name: str):
         bound = leaf.mod.children[name].binding
@@ -747,6 +779,21 @@ class Flattener:
                        component.span if component is not None and owner else leaf.span,
                        Note(f"`{leaf.path}` is declared here", leaf.span))
 
+    def _check_parameter_bindings(self) -> None:
+        """EI013: a parameter or constant bound to an expression of `time` or of variables (MLS §3.8)."""
+        fixed = (Variability.PARAMETER, Variability.CONSTANT)
+        for variable in self.variables.values():
+            if variable.variability not in fixed or not isinstance(variable.binding, se.Basic):
+                continue
+            varying = sorted(s.name for s in variable.binding.free_symbols
+                             if s == symbolic.TIME or s.name not in self.variables
+                             or self.variables[s.name].variability not in fixed)
+            if varying:
+                self.error("EI013", f"the {variable.variability.value} `{variable.name}` is bound to an expression "
+                           f"of {', '.join(f'`{n}`' for n in varying[:3])}, which varies during the simulation",
+                           variable.span, Note("a parameter's value must be known before the simulation starts; "
+                                               "declare it as a variable with an equation instead"))
+
     def _mark_when_targets(self) -> None:
         """A Real assigned in a `when` is discrete (Modelica §3.8.3)."""
         from dataclasses import replace
@@ -759,19 +806,19 @@ class Flattener:
                         self.variables[action.target] = replace(variable, variability=Variability.DISCRETE)
 
     def _experiment(self, cls: ClassRef) -> dict[str, float]:
-        """StartTime, StopTime, Tolerance, Interval from `annotation(experiment(...))`."""
+        """StartTime, StopTime, Tolerance, Interval from `annotation(experiment(...))`, checked (EF011)."""
         body = cls.cdef.body if cls.cdef is not None else None
         annotation = body.annotation if isinstance(body, ast.LongClassBody) else None
         result: dict[str, float] = {}
-        for argument in annotation.arguments if annotation is not None else ():
-            if argument.name != ("experiment",) or argument.modification is None:
-                continue
-            for item in argument.modification.arguments:
-                if item.modification is not None and item.modification.binding is not None:
-                    def read(item=item):
-                        value = self.tree.evaluate(item.modification.binding, "", cls, {}, "the experiment")
-                        result[".".join(item.name)] = float(value)
-                    self.guarded(read)
+        spans: dict[str, Span | None] = {}
+        for name, expr, span in experiment.settings_in(annotation):
+            def read(name=name, expr=expr, span=span):
+                value = self.tree.evaluate(expr, "", cls, {}, "the experiment")
+                spans[name] = span
+                result[name] = experiment.checked_setting(name, value, expr, span)
+            self.guarded(read)
+        for key, message in experiment.annotation_problems(result):
+            self.error("EF011", message, spans.get(key) or (annotation.span if annotation else None))
         return result
 
 
@@ -866,6 +913,10 @@ def _pairs(lhs, rhs, span: Span | None) -> list[tuple[object, object]]:
     if not (left_array and right_array):
         raise StructuralError("EF008", "an array equated to a scalar", span)
     return list(zip(lhs.flat, rhs.flat))
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1] in "AEIOU" else "a"
 
 
 def _variability(leaf: Instance) -> Variability:

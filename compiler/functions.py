@@ -26,6 +26,7 @@ from . import symbolic
 from .flat import FunctionCall
 from .funcbody import FunctionTable, check_function
 from .funcgen import run_now
+from .depth import DepthMeter
 from .instantiate import StructuralError
 from .lookup import ClassRef, closest
 
@@ -87,7 +88,7 @@ def call_outputs(builder, node: ast.Call, args: list, named: dict, lexical: Clas
     env = _bind_arguments(builder, info, node, args, named, kept)
     if info.inlinable:
         _run(builder, info, info.statements, env, kept)
-        return [_output(info, env, node, k) for k in range(wanted)]
+        return [_checked_depth(_output(info, env, node, k), info.cls, node) for k in range(wanted)]
     if structural:
         return _outputs_now(builder, info, node, env)[:wanted]
     if kept is None:
@@ -286,6 +287,21 @@ def _same(a, b) -> bool:
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return False
     return a is b or a == b
+
+
+_DEPTHS = DepthMeter()
+
+
+def _checked_depth(value, cls: ClassRef, node: ast.Call):
+    """`value`, unless inlining made it deeper or larger than the limits (EI014)."""
+    excess = _DEPTHS.exceeds(value)
+    if excess is None:
+        return value
+    measure, most = excess
+    what = f"nested more than {most:,} levels deep" if measure == "depth" else f"more than {most:,} terms large"
+    raise StructuralError("EI014", f"the inlined value of `{cls.full_name}(...)` is {what}", node.span,
+                          (Note("nested calls multiply the function's body; compute the inner calls into "
+                                f"variables, or raise MPH_MAX_EXPRESSION_{measure.upper()}"),))
 
 
 def _output(info: FunctionInfo, env: dict, node: ast.Call, k: int = 0):

@@ -21,11 +21,12 @@ from itertools import product
 
 import numpy as np
 
-from ..lang import ast
+from ..lang import ast, limits
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
 from . import symbolic
-from .lookup import ClassRef, ClassWorld, Found, closest
+from .containment import SizeBudget, check_nesting
+from .lookup import ClassRef, ClassWorld, Found, closest, extends_too_deep
 
 ATTRIBUTES = ("start", "fixed", "min", "max", "nominal", "unit", "displayUnit", "stateSelect", "quantity")
 """Attributes of the predefined types a modifier may set (Modelica §4.9)."""
@@ -174,14 +175,16 @@ class InstanceTree:
         return self.builder.class_info(cls)
 
 
-def instantiate(cls: ClassRef, world: ClassWorld, raise_errors: bool = True) -> InstanceTree:
+def instantiate(cls: ClassRef, world: ClassWorld, raise_errors: bool = True,
+                modifiers: dict[str, float] | None = None) -> InstanceTree:
     """Instantiate class `cls` as the simulated model (Modelica §5.6).
 
     With `raise_errors=False` the errors stay in `tree.builder.errors` (flatten
-    goes on to report its own problems with them).
+    goes on to report its own problems with them). `modifiers` ({dotted name: value})
+    modify the model as `Model(a.b = value)` would (`simulate` with a new structural parameter).
     """
     builder = Instantiator(world)
-    root = builder.root(cls)
+    root = builder.root(cls, modifiers)
     builder.complete(root)
     if raise_errors:
         builder.raise_errors()
@@ -209,6 +212,8 @@ class Instantiator:
         """ids of the references that are the first argument of `size` or `ndims` (see `evaluate`)."""
         self._types: dict[tuple[int, int], tuple] = {}
         """Paths whose instantiation failed (already reported)."""
+        self.budget = SizeBudget(limits.current().elements)
+        """Scalar instances created so far, against the model's element limit."""
 
     # ------------------------------------------------------------ errors
 
@@ -232,6 +237,10 @@ class Instantiator:
             pass
         return None
 
+    def structural(self) -> tuple[str, ...]:
+        """Paths of the parameters whose values were evaluated (sizes, ranges, conditions...)."""
+        return tuple(path for path in self._values if not path.startswith("#"))
+
     def raise_errors(self) -> None:
         """Raise the collected errors, ordered by location."""
         if self.errors:
@@ -246,6 +255,8 @@ class Instantiator:
         if any(c is cls for c in chain):
             names = " -> ".join(c.full_name for c in chain + (cls,))
             raise CompileError([Diagnostic("EI001", f"extends cycle: {names}", cls.cdef.span)])
+        if len(chain) >= limits.current().extends_depth:
+            raise extends_too_deep(cls, limits.current().extends_depth)
         info = self._collect(cls, chain + (cls,))
         self._infos[id(cls)] = info
         return info
@@ -354,10 +365,11 @@ class Instantiator:
 
     # ------------------------------------------------------------ instances
 
-    def root(self, cls: ClassRef) -> Instance:
-        """The instance of the simulated model."""
+    def root(self, cls: ClassRef, modifiers: dict[str, float] | None = None) -> Instance:
+        """The instance of the simulated model, with `modifiers` applied as an outer modification."""
         cls, mods, _prefix, _dims = self.resolve_type(cls, cls.cdef.span if cls.cdef else None)
-        node = Instance("", cls, cls.restriction, self.merge_all(mods, cls.name))
+        outer = [modifier_mod(modifiers, cls)] if modifiers else []
+        node = Instance("", cls, cls.restriction, self.merge_all(outer + mods, cls.name))
         self.nodes[""] = node
         return node
 
@@ -415,6 +427,7 @@ class Instantiator:
         mod = self.merge_all(mods, comp.name)
         prefix = _merge_prefix(comp.prefix, type_prefix)
         kind = type_cls.restriction if type_cls.restriction != "type" else base.restriction
+        check_nesting(self.nodes, node, comp, base)
         proto = Instance(
             path, base, kind, mod,
             variability=_stronger(node.variability, prefix.variability),
@@ -424,9 +437,11 @@ class Instantiator:
         )
         dim_exprs = tuple(comp.dims) + tuple(comp.type_dims) + type_dims
         if not dim_exprs:
+            self.budget.spend((), comp)
             self.nodes[path] = proto
             return proto
         dims = self._sizes(dim_exprs, node.path, owner, comp, mod)
+        self.budget.spend(dims, comp)
         array = replace(proto, dims=dims, children={}, elements={})
         self.nodes[path] = array
         for index in product(*[range(1, n + 1) for n in dims]):
@@ -724,6 +739,29 @@ def pick_element(value, index: tuple[int, ...], span: Span | None = None, shape:
     except IndexError as err:
         raise StructuralError("EI008", f"binding of shape {value.shape} does not match the declared size",
                               span) from err
+
+
+def modifier_mod(modifiers: dict[str, float], cls: ClassRef) -> Mod:
+    """The Mod of `Model(a.b = 2, n = 3)`: one nested modification per dotted name."""
+    merged: dict[str, Mod] = {}
+    for name, value in modifiers.items():
+        number = float(value)
+        literal = ast.Number(int(number), True) if number.is_integer() and abs(number) < 2**62 else ast.Number(number)
+        mod = Mod(binding=BoundExpr(literal, "", cls))
+        parts = name.split(".")
+        for part in reversed(parts[1:]):
+            mod = Mod(children={part: mod})
+        merged[parts[0]] = _merge_children(merged.get(parts[0]), mod)
+    return Mod(children=merged)
+
+
+def _merge_children(first: Mod | None, second: Mod) -> Mod:
+    if first is None:
+        return second
+    children = dict(first.children)
+    for key, child in second.children.items():
+        children[key] = _merge_children(children.get(key), child)
+    return Mod(second.binding or first.binding, children)
 
 
 def index_mod(mod: Mod, index: tuple[int, ...], dims: tuple[int, ...]) -> Mod:

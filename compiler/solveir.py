@@ -43,6 +43,7 @@ from ..lang.diagnostics import error
 from ..lang.source import Span
 from . import symbolic
 from . import symengine_api as api
+from .domains import domain_guards, guard_asserts
 from .events import alias_mapping, plan_events, relation_descriptions
 from .flat import FlatFunction, FunctionVariable, Variability
 from .parameters import dependency_order, evaluate, numeric_parameters, parameter_values
@@ -235,11 +236,16 @@ class WhenBranch:
 
 @dataclass(frozen=True)
 class Assert:
-    """`assert(condition, message)`: checked along the solution."""
+    """`assert(condition, message)`, or a domain guard of the compiler (`compiler.domains`):
+    checked along the solution."""
 
     condition: object
+    """A Boolean that must hold; for `kind` `sign`, a denominator that must keep its sign."""
     message: str
     location: str = ""
+    kind: str = "assert"
+    """`assert` (the model's), `domain` (a function's argument inside its domain, MLS §3.7) or
+    `sign` (a denominator: the run fails where it changes sign, a pole)."""
     text: tuple = ()
     """The message when it formats values (`String(x)`): `str` and `Formatted` parts, else ()."""
 
@@ -404,7 +410,7 @@ def build_reduced(reduced: StructuredDAE, structured: StructuredDAE) -> SolveIR:
         indicators=tuple(Indicator(i.expression, i.description, i.location) for i in events.indicators),
         time_events=tuple(TimeEvent(e.instant, e.interval, e.description, e.location) for e in events.time_events),
         whens=tuple(_branch(b, reduced, {v.name for v in params + discrete}) for b in events.branches),
-        asserts=tuple(_asserts(reduced)),
+        asserts=tuple(_asserts(reduced, params + discrete)),
         consistent_linear=_constant_in_solved(residuals, {i for _, i in layout.derivative_index.items()}, known),
         parameter_jacobian=parameter_jacobian([eq.residual for eq in equations], params),
         init_parameter_jacobian=parameter_jacobian(init_rows, params) if init_rows else None,
@@ -615,15 +621,24 @@ def _homotopy(equations, init_rows, columns) -> Homotopy | None:
                     simplified_init, jacobian([eq.residual for eq in simplified_init], columns) if init else None)
 
 
-def _asserts(reduced):
+def _asserts(reduced, known_variables):
     """The asserts that stop a run (a `warning` level does not), over the unknowns left; checked on
-    the solution after the initialization, so initial() and terminal() are false in them."""
-    asserts = [a for a in reduced.flat.asserts if a.level != "warning"]
-    mapping = alias_mapping(reduced) if asserts else {}
+    the solution after the initialization, so initial() and terminal() are false in them. Then the
+    domain guards of the compiler whose symbols all have a place in the system."""
+    asserts, guards = [a for a in reduced.flat.asserts if a.level != "warning"], domain_guards(reduced.flat)
+    mapping = alias_mapping(reduced) if asserts or guards else {}
     after = {symbolic.function("initial")(): se.Integer(0), symbolic.function("terminal")(): se.Integer(0)}
     for a in asserts:
         yield Assert(substitute(a.condition, mapping).xreplace(after), str(a.message),
-                     str(a.span) if a.span else "", message_parts(a.message, mapping))
+                     str(a.span) if a.span else "", text=message_parts(a.message, mapping))
+    places = {"time", *(s.name for s in reduced.layout.y), *(s.name for s in reduced.layout.derivative_index),
+              *(v.name for v in known_variables), *(v.name for v in reduced.flat.inputs())}
+
+    def has_place(name: str) -> bool:
+        return name in places or (name.startswith("pre(") and name[4:-1] in places)
+
+    for guard, value in guard_asserts(guards, mapping, has_place):
+        yield Assert(value, guard.message, guard.location, guard.kind)
 
 
 def _constant_in_solved(jac: Jacobian, differential: set, known: set) -> bool:

@@ -337,7 +337,8 @@ def _rewrite(function, held):
 
 import numpy as np  # noqa: E402
 
-from ..lang import ast  # noqa: E402
+from ..lang import ast, limits  # noqa: E402
+from ..lang.limits import element_count_text  # noqa: E402
 from . import arrays, astutil  # noqa: E402
 
 
@@ -476,8 +477,28 @@ _RELATIONS = {
 }
 
 
+_CHAINED = frozenset({"+", "-", ".+", ".-", "*", "/", ".*", "./", "and", "or"})
+"""Left-associative operators: `a + b + c ...` is a left spine as long as the chain."""
+
+
 def _binary(conv: Converter, node: ast.BinaryOp):
-    left, right = conv.convert(node.left), conv.convert(node.right)
+    """A binary operation; a chain `t1 + t2 - t3 ...` is walked with a loop along its left spine.
+
+    A generated model easily has a sum of thousands of terms: its tree is that deep, and a
+    recursive descent would exhaust the stack (the parser's nesting limit does not see chains).
+    Operands are still converted left to right.
+    """
+    spine = [node]
+    while isinstance(spine[-1].left, ast.BinaryOp) and spine[-1].left.op in _CHAINED and node.op in _CHAINED:
+        spine.append(spine[-1].left)
+    value = conv.convert(spine[-1].left)
+    for link in reversed(spine):
+        value = _apply_binary(link, value, conv.convert(link.right))
+    return value
+
+
+def _apply_binary(node: ast.BinaryOp, left, right):
+    """`left op right` for the converted operands of `node`."""
     op = node.op
     if isinstance(left, (str, Text)) or isinstance(right, (str, Text)):
         return _string_operation(op, left, right, node.span)
@@ -505,7 +526,7 @@ def _binary(conv: Converter, node: ast.BinaryOp):
     if op == "*":
         return arrays.multiply(left, right)
     if op in ("^", ".^"):
-        return _power(left, right, elementwise=op == ".^", span=node.span)
+        return _power(left, right, elementwise=op == ".^", node=node)
     raise SymbolicError(f"unsupported operator `{op}`", node.span)
 
 
@@ -578,6 +599,18 @@ def _string_operation(op: str, left, right, span):
                         "use String(x) to turn a number into text", span)
 
 
+def real_or_error(value, node):
+    """`value`, unless it is a constant that is not a real number (`sqrt(-1)`, `log(0)`, `asin(2)`):
+    those are outside the domain of the function (MLS §3.7.3) and an error where they are written."""
+    if isinstance(value, se.Basic) and not value.free_symbols and not api.is_boolean(value) \
+            and not api.is_real_constant(value):
+        from ..lang.printer import print_expr
+
+        raise SymbolicError(f"`{print_expr(node)}` is not a real number (it is `{value}`): the argument "
+                            "is outside the function's domain", node.span)
+    return value
+
+
 def _lift(fn, left, right):
     if isinstance(left, np.ndarray) or isinstance(right, np.ndarray):
         return _elementwise(fn, left, right)
@@ -590,9 +623,10 @@ def _divide(left, right, span):
     return left / right
 
 
-def _power(left, right, elementwise: bool, span):
+def _power(left, right, elementwise: bool, node):
     """`^` and `.^`: of an array operand `^` is the matrix power A^k of a square A and a known
-    integer k >= 0 (MLS 10.6.7); element-wise exponentiation is `.^`."""
+    integer 0 <= k <= MAX_MATRIX_EXPONENT (MLS 10.6.7); element-wise exponentiation is `.^`."""
+    span = node.span
     if not elementwise and isinstance(right, np.ndarray):
         raise SymbolicError(f"`^` needs a scalar exponent, got {arrays.shape_text(right)}: use `.^` for "
                             "element-wise exponentiation", span, "EF106")
@@ -602,12 +636,58 @@ def _power(left, right, elementwise: bool, span):
             raise SymbolicError(f"`^` of an array needs a square matrix and a non-negative integer exponent, "
                                 f"got {arrays.shape_text(left)} ^ {right}", span, "EF106")
         result = np.identity(left.shape[0], dtype=object) * se.Integer(1)
-        for _ in range(exponent):
+        for _ in range(_matrix_exponent(right, span)):
             result = np.dot(result, left)
         return result
     if isinstance(left, np.ndarray) or isinstance(right, np.ndarray):
-        return _elementwise(lambda a, b: a ** b, left, right)
-    return left ** right
+        return _elementwise(lambda a, b: _scalar_power(a, b, node), left, right)
+    return _scalar_power(left, right, node)
+
+
+MAX_EXACT_POWER_BITS = 4096
+"""An integer power with a larger result is computed in floating point (2^100000000 exactly is 12 MB)."""
+
+
+def _scalar_power(base, exponent, node):
+    """`base ^ exponent`: exact for integers of moderate size, a real number or an error otherwise."""
+    if api.kind(base) == api.INTEGER and api.kind(exponent) == api.INTEGER and base != 0 \
+            and abs(int(exponent)) * max(int(abs(base)).bit_length(), 1) > MAX_EXACT_POWER_BITS:
+        return _finite_or_error(se.Float(_float_power(float(base), float(exponent))), node)
+    try:
+        value = real_or_error(base ** exponent, node)
+    except (RuntimeError, ZeroDivisionError) as err:  # symengine refusing 0^-1 and the like
+        raise SymbolicError(f"`{base}^{exponent}` is not a real number", node.span) from err
+    return _finite_or_error(value, node)
+
+
+def _finite_or_error(value, node):
+    """A constant result that no double can hold (`10^400`) is an error where it is written."""
+    if isinstance(value, se.Basic) and api.kind(value) in (api.INTEGER, api.RATIONAL, api.FLOAT) \
+            and not np.isfinite(float(value)):
+        from ..lang.printer import print_expr
+
+        raise SymbolicError(f"`{print_expr(node)}` is too large for a Real (about 1.8e308 at most)", node.span)
+    return value
+
+
+def _float_power(base: float, exponent: float) -> float:
+    try:
+        return base ** exponent
+    except OverflowError:
+        return float("inf") if base > 0 or exponent % 2 == 0 else float("-inf")
+
+
+MAX_MATRIX_EXPONENT = 1024
+"""`A^n` multiplies n times (symbolic entries grow with n): larger n is refused."""
+
+
+def _matrix_exponent(value, span) -> int:
+    """The exponent of a matrix power: a non-negative integer known while flattening, not too large."""
+    exponent = _to_float(value, span)
+    if not float(exponent).is_integer() or not 0 <= exponent <= MAX_MATRIX_EXPONENT:
+        raise SymbolicError(f"the exponent of a matrix power must be an integer from 0 to {MAX_MATRIX_EXPONENT}, "
+                            f"not {exponent:g}", span)
+    return int(exponent)
 
 
 def _if_expr(conv: Converter, node: ast.IfExpr):
@@ -653,6 +733,14 @@ def _at(value, index):
 
 def _array(conv: Converter, node: ast.ArrayConstructor):
     return arrays.stack([conv.convert(e) for e in node.elements])
+
+
+MAX_DIMENSIONS = 32
+"""Dimensions of an array value (numpy's limit; no model needs more than a few)."""
+
+
+def _shape_text(shape: tuple) -> str:
+    return "scalar" if not shape else "[" + ", ".join(map(str, shape)) + "]"
 
 
 def _matrix(conv: Converter, node: ast.Matrix):
@@ -734,13 +822,27 @@ def range_values(start: float, step: float, stop: float, span=None) -> np.ndarra
     """The elements of `start:step:stop` (Modelica §10.4.2.2), integers when all three are integral."""
     if step == 0:
         raise SymbolicError("range with step 0", span)
+    if not all(np.isfinite(v) for v in (start, step, stop)):
+        raise SymbolicError(f"the range {_range_text(start, step, stop)} has a bound that is not a finite number",
+                            span)
     count = int(np.floor((stop - start) / step + 1e-10)) + 1
+    if count > limits.current().elements:
+        raise SymbolicError(f"the range {_range_text(start, step, stop)} has {element_count_text(count)} elements; "
+                            f"the limit is {element_count_text(limits.current().elements)} "
+                            "(MPH_MAX_ELEMENTS or --max-elements raises it)", span, "EI012")
     integral = all(float(v).is_integer() for v in (start, step, stop))
     out = np.empty(max(count, 0), dtype=object)
     for i in range(max(count, 0)):
         value = start + i * step
         out[i] = se.Integer(int(round(value))) if integral else se.Float(value)
     return out
+
+
+def _range_text(start: float, step: float, stop: float) -> str:
+    """`1:100000000` or `0:0.5:2` as the user wrote it (more or less)."""
+    def text(value: float) -> str:
+        return str(int(value)) if np.isfinite(value) and value.is_integer() and abs(value) < 1e16 else f"{value:g}"
+    return f"{text(start)}:{text(stop)}" if step == 1 else f"{text(start)}:{text(step)}:{text(stop)}"
 
 
 def _to_float(value, span) -> float:
@@ -793,10 +895,14 @@ def _call(conv: Converter, node: ast.Call):
     if name in _MATH_1:
         _arity(node, args, 1)
         fn = _MATH_1[name]
-        return _elementwise(fn, args[0]) if isinstance(args[0], np.ndarray) else fn(as_number(args[0]))
+        if isinstance(args[0], np.ndarray):
+            return _elementwise(lambda a: real_or_error(fn(as_number(a)), node), args[0])
+        return real_or_error(fn(as_number(args[0])), node)
     if name == "noEvent":
         _arity(node, args, 1)
         return _no_event(args[0])
+    if name == "sample" and len(args) == 2 and api.is_number(args[1]) and not float(args[1]) > 0:
+        raise SymbolicError(f"the interval of `sample` must be positive, not {float(args[1]):g}", node.span)
     if name in _OPAQUE:
         return function(name)(*[as_number(a) for a in args])
     if conv.structural is not None and name in _SIZE_ARGUMENTS:
@@ -895,10 +1001,16 @@ def _div(x, y):
     return se.sign(quotient) * se.floor(se.Abs(quotient))
 
 
-def _binary_math(fn):
+def _binary_math(fn, divides: bool = False):
     def apply(node, args):
         _arity(node, args, 2)
-        return _lift(lambda a, b: fn(as_number(a), as_number(b)), args[0], args[1])
+
+        def checked(a, b):
+            a, b = as_number(a), as_number(b)
+            if divides and api.is_number(b) and b == 0:
+                raise SymbolicError(f"`{node.func.dotted}` by zero", node.span)
+            return real_or_error(fn(a, b), node)
+        return _lift(checked, args[0], args[1])
     return apply
 
 
@@ -923,7 +1035,24 @@ def _int_arg(node, value) -> int:
     except (TypeError, RuntimeError) as err:
         raise SymbolicError(f"`{node.func.dotted}` needs integer arguments known while flattening",
                             node.span) from err
+    if not as_float.is_integer():
+        raise SymbolicError(f"`{node.func.dotted}` needs integer arguments, not {as_float:g}", node.span)
     return int(as_float)
+
+
+def _size_args(node, values, least: int = 0) -> tuple[int, ...]:
+    """Array sizes given to `fill`, `zeros`, `ones`, `identity`, `linspace`: integers >= `least`,
+    whose product stays within the element limit."""
+    sizes = tuple(_int_arg(node, v) for v in values)
+    if any(size < least for size in sizes):
+        raise SymbolicError(f"`{node.func.dotted}` needs sizes of at least {least}, got "
+                            + ", ".join(map(str, sizes)), node.span, "EI004")
+    count, most = int(np.prod([float(n) for n in sizes])) if sizes else 1, limits.current().elements
+    if count > most:
+        raise SymbolicError(f"`{node.func.dotted}` would build {element_count_text(count)} elements; the limit "
+                            f"is {element_count_text(most)} (MPH_MAX_ELEMENTS or --max-elements raises it)",
+                            node.span, "EI012")
+    return sizes
 
 
 def _sum(node, args):
@@ -963,7 +1092,9 @@ def _filled(shape, value):
 
 def _fill(node, args):
     """fill(s, n1, n2, ...): the n1 x n2 x ... array of s; of an array s, n1 x ... x size(s) (MLS 10.3.3)."""
-    shape = tuple(_int_arg(node, a) for a in args[1:])
+    if len(args) < 2:
+        raise SymbolicError("`fill` needs a value and at least one size", node.span)
+    shape = _size_args(node, args[1:])  # bounded: fill(0, 10^9) is refused, not allocated
     value = args[0]
     if not isinstance(value, np.ndarray):
         return _filled(shape, value)
@@ -973,7 +1104,8 @@ def _fill(node, args):
 
 
 def _identity(node, args):
-    n = _int_arg(node, args[0])
+    _arity(node, args, 1)
+    n = _size_args(node, [args[0], args[0]])[0]
     out = _filled((n, n), se.Integer(0))
     for i in range(n):
         out[i, i] = se.Integer(1)
@@ -981,7 +1113,8 @@ def _identity(node, args):
 
 
 def _linspace(node, args):
-    n = _int_arg(node, args[2])
+    _arity(node, args, 3)
+    n = _size_args(node, [args[2]], least=2)[0]
     out = np.empty(n, dtype=object)
     for i in range(n):
         out[i] = args[0] + (args[1] - args[0]) * se.Integer(i) / se.Integer(max(n - 1, 1))
@@ -991,12 +1124,12 @@ def _linspace(node, args):
 _ARRAY_AND_BINARY = {
     "pre": lambda node, args: pre_value(args[0], node.span),
     "min": _min_max(se.Min), "max": _min_max(se.Max),
-    "mod": _binary_math(_mod), "rem": _binary_math(lambda x, y: x - _div(x, y) * y),
-    "div": _binary_math(_div), "atan2": _binary_math(se.atan2),
+    "mod": _binary_math(_mod, True), "rem": _binary_math(lambda x, y: x - _div(x, y) * y, True),
+    "div": _binary_math(_div, True), "atan2": _binary_math(se.atan2),
     "sum": _sum, "product": _product, "size": _size,
     "ndims": lambda node, args: se.Integer(np.ndim(args[0])),
-    "ones": lambda node, args: _filled(tuple(_int_arg(node, a) for a in args), se.Integer(1)),
-    "zeros": lambda node, args: _filled(tuple(_int_arg(node, a) for a in args), se.Integer(0)),
+    "ones": lambda node, args: _filled(_size_args(node, args), se.Integer(1)),
+    "zeros": lambda node, args: _filled(_size_args(node, args), se.Integer(0)),
     "fill": _fill, "identity": _identity,
     "transpose": lambda node, args: arrays.transpose(_one(node, args)),
     "cross": lambda node, args: arrays.cross(*_exactly(node, args, 2)),
@@ -1092,6 +1225,8 @@ def _print_kept(expr) -> str:
 
 
 def _print_number(expr) -> tuple[str, int]:
+    if api.kind(expr) not in api.REAL_NUMBERS:  # zoo, nan, I: only in messages about them
+        return f"({expr})", _PREC_ATOM
     if expr.is_Integer:
         value = int(expr)
         return str(value), _PREC_ATOM if value >= 0 else _PREC_ADD
@@ -1110,11 +1245,15 @@ def _wrap(expr, minimum: int) -> str:
 
 def _is_negative_term(term) -> bool:
     if term.is_Number:
-        return float(term) < 0
+        return _negative_number(term)
     if api.kind(term) == api.MUL:
-        coefficient = term.args[0]
-        return coefficient.is_Number and float(coefficient) < 0
+        return _negative_number(term.args[0])
     return False
+
+
+def _negative_number(expr) -> bool:
+    """Whether `expr` is a real number below 0 (never asks `float` of zoo or a complex number)."""
+    return api.kind(expr) in api.REAL_NUMBERS and float(expr) < 0
 
 
 def _print_add(expr) -> tuple[str, int]:
@@ -1135,7 +1274,7 @@ def _print_mul(expr) -> tuple[str, int]:
     sign = ""
     for factor in expr.args:
         if factor.is_Number:
-            if float(factor) < 0:
+            if _negative_number(factor):
                 sign, factor = "-", -factor
             if factor == 1:
                 continue
@@ -1146,7 +1285,7 @@ def _print_mul(expr) -> tuple[str, int]:
                 denominator.append(den)
                 continue
             numerator.append(factor)
-        elif api.kind(factor) == api.POW and factor.args[1].is_Number and float(factor.args[1]) < 0:
+        elif api.kind(factor) == api.POW and _negative_number(factor.args[1]):
             base, exponent = factor.args
             denominator.append(base if exponent == -1 else se.Pow(base, -exponent))
         else:
@@ -1167,7 +1306,7 @@ def _print_pow(expr) -> tuple[str, int]:
         return f"exp({_print(exponent)[0]})", _PREC_ATOM
     if exponent == se.Rational(1, 2):
         return f"sqrt({_print(base)[0]})", _PREC_ATOM
-    if exponent.is_Number and float(exponent) < 0:
+    if _negative_number(exponent):
         return f"1/{_wrap(se.Pow(base, -exponent), _PREC_POW)}", _PREC_MUL
     return f"{_wrap(base, _PREC_POW + 1)}^{_wrap(exponent, _PREC_POW + 1)}", _PREC_POW
 

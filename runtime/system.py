@@ -144,6 +144,9 @@ class AssertInfo:
 
     message: str
     location: str = ""
+    kind: str = "assert"
+    """`assert` (the model's), `domain` (an argument inside its function's domain, MLS §3.7) — both
+    violated when their value is < 0 — or `sign` (a denominator: violated when it changes sign)."""
     text: Callable | None = None
     """(t, y, yp, p, u) -> the message with the values at that point (`String(x)` in it), or None."""
 
