@@ -166,6 +166,19 @@ class FlatAssert:
 
 
 @dataclass(frozen=True)
+class Sources:
+    """The files a model was read from: what the generated-code cache must find unchanged."""
+
+    files: dict[str, str] = field(default_factory=dict)
+    """Every file read (the model's and the library files loaded) -> sha256 of its bytes."""
+    top_level: dict[str, tuple[tuple[str, ...], bool]] = field(default_factory=dict)
+    """Top-level names looked up in the library roots -> (the files seen for it in root order, up to
+    the one used; whether one was used): a new file earlier on the path would change the answer."""
+    roots: tuple[str, ...] = ()
+    """The library roots searched, in order."""
+
+
+@dataclass(frozen=True)
 class FlatModel:
     """The whole model as scalar variables and equations."""
 
@@ -183,6 +196,8 @@ class FlatModel:
     """From `annotation(experiment(...))`: StartTime, StopTime, Tolerance, Interval."""
     description: str = ""
     span: Span | None = None
+    sources: Sources = field(default_factory=Sources, compare=False, repr=False)
+    """The files the model was read from (for the cache of generated code)."""
 
     def unknowns(self) -> list[FlatVariable]:
         """Continuous and discrete variables that are not top-level inputs."""

@@ -49,6 +49,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 
 from __future__ import annotations
 
+from dataclasses import replace
 
 import numpy as np
 import symengine as se
@@ -60,12 +61,15 @@ from ..lang.source import Span
 from . import symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
-from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
+from .flat import (
+    FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Sources, Variability,
+)
 from .functions import call_function
 from .instantiate import (
     ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate, pick_element,
 )
 from .lookup import ClassRef, ClassWorld, closest
+from .selection import choose_model
 
 
 def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | None = None,
@@ -82,40 +86,13 @@ def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | 
         cls = choose_model(modules, world, model_name)
         tree = instantiate(cls, world, raise_errors=False)
         flat = Flattener(tree, world).run()
+        flat = replace(flat, sources=Sources(dict(world.files), dict(world.top_files),
+                                             tuple(str(r) for r in world.roots)))
         if check_balance:
             from .balance import check_balance as check
 
             check(flat, tree)
     return flat
-
-
-def choose_model(modules: list[ast.Module], world: ClassWorld, model_name: str | None) -> ClassRef:
-    """The class to flatten: `model_name`, else the only non-partial model in the files (EF001)."""
-    if model_name:
-        return world.resolve_class(tuple(model_name.split(".")), None)
-    candidates: list[ClassRef] = []
-    for module in modules:
-        for cdef in module.classes:
-            _collect_models(world.top[cdef.name] if cdef.name in world.top else None, world, candidates)
-    if len(candidates) == 1:
-        return candidates[0]
-    names = ", ".join(f"`{c.full_name}`" for c in candidates) or "none"
-    span = modules[0].span if modules else None
-    raise CompileError([Diagnostic(
-        "EF001", "cannot choose the model to flatten: " +
-        ("no non-partial model in the file" if not candidates else f"several candidates: {names}"),
-        span, (Note("pick one with -m NAME"),) if candidates else ())])
-
-
-def _collect_models(cls: ClassRef | None, world: ClassWorld, out: list[ClassRef]) -> None:
-    if cls is None or cls.cdef is None:
-        return
-    if cls.cdef.restriction == "model" and not cls.cdef.partial:
-        out.append(cls)
-    elif cls.cdef.restriction == "package":
-        for element in cls.elements():
-            if isinstance(element, ast.ClassDef):
-                _collect_models(world.nested(cls, element), world, out)
 
 
 class _Scope:

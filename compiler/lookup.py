@@ -1,29 +1,37 @@
 """Name lookup (Modelica §5.3): lexical scopes outward, then imports, then the library roots.
 
-A class is known by a `ClassRef`: its definition, its full dotted name and the
-class it is nested in (its lexical parent). `ClassWorld` holds the top-level
-classes of the files being compiled and loads top-level packages from the
-library roots on first use (`Electrical.mph` defines `package Electrical`).
+A class is known by a `ClassRef`: its definition, its full dotted name, the
+class it is nested in (its lexical parent) and, for a package stored as a
+folder, that folder. `ClassWorld` holds the classes of the files being
+compiled and reads library files on first use, one name at a time (MLS §13.4):
+a top-level name `P` is `ROOT/P.mph|.mo` or `ROOT/P/package.mph|.mo`, a member
+`X` of a folder package is `P/X.mph|.mo` or `P/X/package.mph|.mo`. So a model
+that uses one class of a large library parses the files on the path to that
+class and nothing else. A compiled file with `within A.B;` is class `A.B.X`;
+its library root is found from its folders when they are named `A/B/`.
 
 A first name `n` is looked up in each enclosing class from the innermost out:
 its nested classes and components (inherited ones included), then its imports
 (`import A.B.C;` binds `C`, `import X = A.B;` binds `X`, `import A.B.*;`
-tries `A.B.n`). Then come the top-level classes of the compiled files, then
-the library. The remaining parts of a dotted name are members of what the
-first part found. An unknown name is an `EN001` error with the closest
-existing names as suggestions.
+tries `A.B.n`, `import A.B.{C, D};` binds `C` and `D`). Then come the
+top-level classes of the compiled files, then the library. The remaining parts
+of a dotted name are members of what the first part found. An unknown name is
+an `EN001` error with the closest existing names as suggestions; a library
+file that does not hold the class its name promises is `EN004`, one whose
+`within` clause does not name its folder's package `EN005`.
 """
 
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass
+import hashlib
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..lang import ast
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
-from ..library import find_package_file, library_roots
+from ..library import ClassFile, find_class_file, folder_entries, library_roots, root_of, top_level_names
 
 BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
 """Predefined types (Modelica §4.9); they have no `ClassDef`."""
@@ -39,6 +47,8 @@ class ClassRef:
     """Dotted name from the top, e.g. `Electrical.Resistor`."""
     parent: "ClassRef | None" = None
     """The enclosing class (lexical parent), None at the top."""
+    folder: Path | None = field(default=None, compare=False)
+    """The folder of a package stored as `folder/package.mph`: its other classes are files there."""
 
     @property
     def name(self) -> str:
@@ -85,24 +95,53 @@ class Found:
 
 
 class ClassWorld:
-    """All classes reachable from the compiled files and the library roots."""
+    """All classes reachable from the compiled files and the library roots (library files read on use)."""
 
     def __init__(self, modules: list[ast.Module], libs: list[str] | None = None) -> None:
         self.roots: list[Path] = library_roots(list(libs or []))
         self.top: dict[str, ClassRef] = {}
+        self.module_classes: list[ClassRef] = []
+        """The classes of the compiled files, in file order (the candidates for the default model)."""
+        self.files: dict[str, str] = {}
+        """Every file read (compiled or library) -> the sha256 of its bytes (the cache's dependencies)."""
+        self.top_files: dict[str, tuple[tuple[str, ...], bool]] = {}
+        """Top-level names looked up in the library roots -> (files seen in root order up to the one
+        used, whether one was used); the cache checks that the same lookup gives the same file."""
         self._library: dict[str, ClassRef | None] = {}
         self._members: dict[tuple[int, str], object] = {}
         """Memo of member and first-name lookups, keyed by (id(class), name)."""
         self._visiting: set[int] = set()
+        self._parsed: dict[Path, ast.Module] = {}
         for module in modules:
-            for cdef in module.classes:
-                self.top.setdefault(cdef.name, self._top_ref(cdef, module))
+            self._register(module)
+        for module in modules:
+            self.module_classes += [self._module_ref(cdef, module) for cdef in module.classes]
 
-    def _top_ref(self, cdef: ast.ClassDef, module: ast.Module) -> ClassRef:
+    def _register(self, module: ast.Module) -> None:
+        """Note a compiled file (so a library lookup reaching it reuses this parse) and its library root."""
+        path = Path(module.file)
+        if not path.is_file():
+            return  # parsed from a string
+        self._parsed[path.resolve()] = module
+        self.files[str(path.resolve())] = hashlib.sha256(path.read_bytes()).hexdigest()
+        if module.within is not None and module.within.parts:
+            root = root_of(path, tuple(p.name for p in module.within.parts))
+            if root is not None and root not in self.roots:
+                self.roots.insert(0, root)
+
+    def _module_ref(self, cdef: ast.ClassDef, module: ast.Module) -> ClassRef:
+        """The ClassRef of a class of a compiled file: top-level, or a member of its `within` package."""
+        path = Path(module.file)
+        folder = path.resolve().parent if path.stem == "package" and path.resolve().parent.name == cdef.name \
+            else None
         if module.within is None or not module.within.parts:
-            return ClassRef(cdef, cdef.name)
-        parent = self.resolve_class(tuple(p.name for p in module.within.parts), None)
-        return ClassRef(cdef, f"{parent.full_name}.{cdef.name}", parent)
+            ref = ClassRef(cdef, cdef.name, None, folder)
+            self.top.setdefault(cdef.name, ref)
+            return ref
+        parent = self.resolve_class(tuple(p.name for p in module.within.parts), None, span=module.within.span)
+        ref = ClassRef(cdef, f"{parent.full_name}.{cdef.name}", parent, folder)
+        self._members[(id(parent), cdef.name)] = Found(cls=ref)  # this file wins over the library's copy
+        return ref
 
     # ------------------------------------------------------------ top level
 
@@ -113,20 +152,69 @@ class ClassWorld:
         if name in BUILTINS:
             return BUILTINS[name]
         if name not in self._library:
-            self._library[name] = self._load_library_class(name)
+            self._library[name] = self._load_top_level(name)
         return self._library[name]
 
-    def _load_library_class(self, name: str) -> ClassRef | None:
-        path = find_package_file(name, self.roots)
-        if path is None:
-            return None
-        from ..lang.parser import parse_file  # the parser is only needed for library files
-
-        module = parse_file(str(path))
-        for cdef in module.classes:
-            if cdef.name == name:
-                return ClassRef(cdef, name)
+    def _load_top_level(self, name: str) -> ClassRef | None:
+        """Top-level class `name` from the first root holding a file for it that is not `within` a package."""
+        seen: list[str] = []
+        for root in self.roots:
+            found = find_class_file(root, name)
+            if found is None:
+                continue
+            seen.append(str(found.path))
+            module = self._parse(found.path)
+            if module.within is not None and module.within.parts:
+                continue  # a class of some package, lying in a folder that is also a root
+            self.top_files[name] = (tuple(seen), True)
+            return self._file_class(module, name, None, found, one_class=False)
+        self.top_files[name] = (tuple(seen), False)
         return None
+
+    def _parse(self, path: Path) -> ast.Module:
+        """The parsed library file (once per world), its digest noted."""
+        key = path.resolve()
+        if key not in self._parsed:
+            from ..lang.parser import parse  # the parser is only needed for library files
+
+            try:
+                data = path.read_bytes()
+            except OSError as exc:
+                raise CompileError([Diagnostic("EP000", f"cannot read `{path}`: {exc.strerror or exc}")]) from None
+            self.files[str(key)] = hashlib.sha256(data).hexdigest()
+            self._parsed[key] = parse(data, str(path))
+        return self._parsed[key]
+
+    def _file_class(self, module: ast.Module, name: str, parent: ClassRef | None, found: ClassFile,
+                    one_class: bool = True) -> ClassRef:
+        """The class `name` that library file `found` must define (EN004 when it does not)."""
+        matches = [c for c in module.classes if c.name == name]
+        others = [c for c in module.classes if c.name != name]
+        if not matches or (one_class and others):
+            defined = ", ".join(f"`{c.name}`" for c in module.classes)
+            where = others[0].span if others else module.span
+            raise CompileError([Diagnostic(
+                "EN004", f"`{found.path.name}` must define exactly the class `{name}` "
+                f"(a library file holds one class, named as the file; MLS §13.4.2), it defines {defined}",
+                where)])
+        full = name if parent is None else f"{parent.full_name}.{name}"
+        return ClassRef(matches[0], full, parent, found.folder)
+
+    def _folder_member(self, package: ClassRef, name: str) -> ClassRef | None:
+        """Class `name` stored as a file (or sub-folder) in the folder of `package`, else None."""
+        found = find_class_file(package.folder, name)
+        if found is None:
+            return None
+        module = self._parse(found.path)
+        within = module.within.dotted if module.within is not None else ""
+        if within != package.full_name:
+            span = module.within.span if module.within is not None else _file_start(module)
+            raise CompileError([Diagnostic(
+                "EN005", f"`{found.path.name}` lies in the folder of package `{package.full_name}` "
+                f"and must start with `within {package.full_name};` (MLS §13.4.2), "
+                + (f"it says `within {within};`" if module.within is not None else "it has no `within`"),
+                span)])
+        return self._file_class(module, name, package, found)
 
     # ------------------------------------------------------------ members
 
@@ -146,6 +234,10 @@ class ClassWorld:
             return Found(cls=self.nested(cls, element))
         if isinstance(element, ast.Component):
             return Found(component=element, owner=cls)
+        if cls.folder is not None:
+            stored = self._folder_member(cls, name)
+            if stored is not None:
+                return Found(cls=stored)
         if id(cls) in self._visiting:
             return None  # an extends cycle; instantiation reports it with the chain
         self._visiting.add(id(cls))
@@ -284,17 +376,16 @@ class ClassWorld:
         return names
 
     def member_names(self, cls: ClassRef) -> list[str]:
-        """Names of the classes and components declared directly in `cls`."""
-        return [e.name for e in cls.elements() if isinstance(e, (ast.ClassDef, ast.Component))]
+        """Names of the classes and components declared directly in `cls` (and stored in its folder)."""
+        names = [e.name for e in cls.elements() if isinstance(e, (ast.ClassDef, ast.Component))]
+        if cls.folder is not None:
+            names += [n for n in folder_entries(cls.folder) if n not in names]
+        return names
 
     def library_packages(self) -> list[ClassRef]:
-        """Every top-level package found in the library roots (for suggestions only)."""
-        names = set()
-        for root in self.roots:
-            if root.is_dir():
-                names |= {p.stem for p in root.glob("*.mph")}
+        """Every top-level class found in the library roots (for suggestions only)."""
         packages = []
-        for name in sorted(names):
+        for name in top_level_names(self.roots):
             try:
                 cls = self.top_level(name)
             except CompileError:
@@ -302,6 +393,11 @@ class ClassWorld:
             if cls is not None:
                 packages.append(cls)
         return packages
+
+
+def _file_start(module: ast.Module) -> Span:
+    """The first character of a file (where a missing clause should be)."""
+    return Span(module.file, 1, 1, 1, 2)
 
 
 def closest(name: str, candidates: list[str], count: int = 3) -> list[str]:

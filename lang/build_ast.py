@@ -437,6 +437,17 @@ class AstBuilder:
     def import_wildcard(self, span, children):
         return ast.Import(children[0], "wildcard", None, _description(children).text, span=span)
 
+    def import_multiple(self, span, children):
+        """`import A.B.{C, D};` is `import A.B.C; import A.B.D;` (MLS §13.2.1)."""
+        package, names = children[0], _of_type(children, Seq)
+        text = _description(children).text
+        return Seq([ast.Import(ast.ComponentRef(package.parts + (ast.RefPart(n.value, span=self._token_span(n)),),
+                                                span=package.span.to(self._token_span(n))),
+                               "single", None, text, span=span) for n in names.items], span)
+
+    def import_names(self, span, children):
+        return Seq(list(children), span)
+
     def import_single(self, span, children):
         return ast.Import(children[0], "single", None, _description(children).text, span=span)
 

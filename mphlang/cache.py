@@ -1,14 +1,18 @@
 """On-disk cache of generated model code, so a second run does not compile again.
 
-The key hashes everything the generated code depends on: the model file,
-every `.mph` file of the library roots, the model name and the compiler's
-own source. A hit loads the generated module and builds the DAESystem
-without parsing, flattening or analysing anything.
+The key hashes what is known before compiling: the compiler's own source, the
+model name, the model file (path and bytes) and the library roots. Beside the
+generated code, `store` writes the files the compilation read (the library is
+read lazily, so only those), each with its digest, and how each top-level name
+was found; `load` answers only if every one of those files is unchanged and every
+name still leads to the same file. A hit loads the generated module and builds
+the DAESystem without parsing, flattening or analysing anything.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import linecache
 import marshal
 import os
@@ -44,28 +48,46 @@ def _compiler_fingerprint() -> str:
     return digest.hexdigest()
 
 
-def model_key(model_file: Path, model_name: str | None, roots: list[Path]) -> str:
-    """The cache key of one model: the compiler, the model name and file, and the library files."""
+def model_key(model_file: Path | None, model_name: str | None, roots: list[Path]) -> str:
+    """The cache key of one model: the compiler, the model name, the model file and the library roots."""
     digest = hashlib.sha256(_compiler_fingerprint().encode())
     digest.update(str(model_name).encode())
-    digest.update(model_file.read_bytes())
+    if model_file is not None:
+        digest.update(str(model_file.resolve()).encode())
+        digest.update(model_file.read_bytes())
     for root in roots:
-        if root.is_dir():
-            # exactly the files lookup can read (library.find_package_file): a model's own folder
-            # may be large, and a recursive walk of it on every run would be wasted start-up time
-            for path in sorted(root.glob("*.mph")) + sorted(root.glob("*/package.mph")):
-                digest.update(str(path.relative_to(root)).encode())
-                digest.update(path.read_bytes())
+        digest.update(b"\0" + str(root).encode())
     return digest.hexdigest()[:32]
 
 
 def load(key: str) -> str | None:
-    """The cached generated source for `key`, or None."""
-    path = cache_dir() / f"{key}.py"
+    """The cached generated source for `key`, or None (also when a file it was compiled from changed)."""
+    folder = cache_dir()
     try:
-        return path.read_text()
-    except OSError:
+        sources = json.loads((folder / f"{key}.sources.json").read_text())
+        if not _sources_unchanged(sources):
+            return None
+        return (folder / f"{key}.py").read_text()
+    except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+def _sources_unchanged(sources: dict) -> bool:
+    """Every file read has its recorded digest, and every top-level name leads to the same file."""
+    from .library import find_class_file
+
+    for path, digest in sources["files"].items():
+        try:
+            if hashlib.sha256(Path(path).read_bytes()).hexdigest() != digest:
+                return False
+        except OSError:
+            return False
+    roots = [Path(r) for r in sources["roots"]]
+    for name, (seen, used) in sources["top_level"].items():
+        now = [str(found.path) for found in (find_class_file(root, name) for root in roots) if found is not None]
+        if (now[:len(seen)] if used else now) != list(seen):
+            return False
+    return True
 
 
 def _filename(key: str) -> str:
@@ -86,13 +108,16 @@ def load_namespace(key: str, source: str) -> dict | None:
     return namespace
 
 
-def store(key: str, source: str) -> None:
-    """Save generated source and its bytecode under `key` (atomically; failing to write is no error)."""
+def store(key: str, source: str, sources=None) -> None:
+    """Save generated source, its bytecode and the files it came from (a `compiler.flat.Sources`)
+    under `key` (atomically; failing to write is no error)."""
     folder = cache_dir()
+    record = {"files": dict(sources.files), "top_level": dict(sources.top_level), "roots": list(sources.roots)} \
+        if sources is not None else {"files": {}, "top_level": {}, "roots": []}
     try:
         folder.mkdir(parents=True, exist_ok=True)
         for suffix, data in ((".bin", marshal.dumps(compile(source, _filename(key), "exec"))),
-                             (".py", source.encode())):
+                             (".py", source.encode()), (".sources.json", json.dumps(record).encode())):
             tmp = folder / f".{key}{suffix}.{os.getpid()}.tmp"
             tmp.write_bytes(data)
             tmp.replace(folder / f"{key}{suffix}")

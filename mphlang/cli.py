@@ -117,8 +117,12 @@ class ProgressBar:
 def _model(args):
     from .session import load
 
-    if not Path(args.file).is_file():
+    if args.file is None and not args.model:
+        raise UsageError("give a FILE, or a full class name with -m (found in --lib, MPHPATH, MODELICAPATH)")
+    if args.file is not None and not Path(args.file).exists():
         raise UsageError(f"no such file: {args.file}")
+    if args.file is not None and Path(args.file).is_dir() and not args.model:
+        raise UsageError(f"{args.file} is a library folder: name the model with -m")
     return load(args.file, args.model, libs=args.lib)
 
 
@@ -211,9 +215,9 @@ def _check_output(out: str) -> None:
 def _cmd_simulate(args) -> int:
     params = {k: _number(v, f"-p {k}") for k, v in _parse_assignments(args.param, "-p").items()}
     inputs = _inputs(args.input)
-    out = args.output or f"{Path(args.file).stem}.csv"
-    _check_output(out)
     model = _model(args)
+    out = args.output or f"{model.display_name}.csv"
+    _check_output(out)
     bar = _progress_bar(model, args)
     try:
         result = model.simulate(args.start, args.stop, interval=args.interval, points=args.points,
@@ -231,7 +235,7 @@ def _cmd_simulate(args) -> int:
         print(result.message, file=sys.stderr)
         return 1
     if args.plot:
-        _plot(result, args.plot, args.plot_file, default_file=f"{Path(args.file).stem}.png")
+        _plot(result, args.plot, args.plot_file, default_file=f"{model.display_name}.png")
     return 0
 
 
@@ -357,12 +361,16 @@ def _cmd_repl(args) -> int:
     return run_repl(args.file, libs=args.lib, model=args.model, echo=args.echo)
 
 
-def _add_model_args(sub, file_required: bool = True) -> None:
-    sub.add_argument("file", help="the .mph file", metavar="FILE", nargs=None if file_required else "?")
+def _add_model_args(sub) -> None:
+    sub.add_argument("file", metavar="FILE", nargs="?",
+                     help="a .mph or .mo file, or a library folder (with package.mo); "
+                          "optional when -m gives a full name")
     sub.add_argument("-m", "--model", default=None, metavar="NAME",
-                     help="class to use, e.g. Pkg.Model (default: the only non-partial model in FILE)")
+                     help="class to use, e.g. Pkg.Model or Lib.Examples.Test "
+                          "(default: the only non-partial model in FILE)")
     sub.add_argument("--lib", action="append", default=[], metavar="DIR",
-                     help="an extra library root (repeatable); FILE's folder and library/ are searched too")
+                     help="an extra library root (repeatable), searched before FILE's folder, MPHPATH, "
+                          "MODELICAPATH and library/")
 
 
 def _command(commands, name: str, common):
@@ -442,7 +450,7 @@ def build_parser() -> argparse.ArgumentParser:
     compile_.set_defaults(run=_cmd_compile)
 
     repl = _command(commands, "repl", common)
-    _add_model_args(repl, file_required=False)
+    _add_model_args(repl)
     repl.add_argument("--echo", action="store_true", help="from a pipe: print each command after `mph> `")
     repl.set_defaults(run=_cmd_repl)
     return parser

@@ -20,7 +20,7 @@ from .compiler.codegen import CompiledModel, generate, load_source, reselector
 from .compiler.flatten import flatten
 from .compiler.structure.analyze import analyze
 from .lang.parser import parse_file
-from .library import library_roots
+from .library import library_roots, package_file
 from .runtime.simulate import simulate as run_simulation
 
 
@@ -42,11 +42,14 @@ def _check_names(given: dict | None, known: list[str], what: str) -> None:
 class Model:
     """A model class in a `.mph` file, with its compiled stages."""
 
-    def __init__(self, path: str | Path, model: str | None = None, libs: list[str] | None = None):
-        self.path = Path(path)
+    def __init__(self, path: str | Path | None, model: str | None = None, libs: list[str] | None = None):
+        self.path = Path(path) if path is not None else None
         self.model_name = model
         self.libs = list(libs or [])
-        self.roots = library_roots(self.libs + [str(self.path.resolve().parent)])
+        self.source_file = _source_file(self.path)
+        """The file to parse: `path`, a library folder's `package.mph|.mo`, or None (the model is `-m`)."""
+        home = [str(self.path.resolve().parent)] if self.path is not None else []
+        self.roots = library_roots(self.libs + home)
         self.timings: dict[str, float] = {}
 
     def _timed(self, stage: str, fn, *args):
@@ -57,13 +60,16 @@ class Model:
 
     @cached_property
     def module(self):
-        """The parsed file (`lang.ast.Module`)."""
-        return self._timed("parse", parse_file, str(self.path))
+        """The parsed file (`lang.ast.Module`), None when the model is named by `-m` alone."""
+        if self.source_file is None:
+            return None
+        return self._timed("parse", parse_file, str(self.source_file))
 
     @cached_property
     def flat(self):
         """The flat model (`compiler.flat.FlatModel`); `print(model.flat)` shows it."""
-        return self._timed("flatten", lambda: flatten(self.module, self.model_name, libs=self._lib_dirs()))
+        modules = [self.module] if self.module is not None else []
+        return self._timed("flatten", lambda: flatten(modules, self.model_name, libs=self._lib_dirs()))
 
     def _lib_dirs(self) -> list[str]:
         return [str(r) for r in self.roots[:-1]]
@@ -76,16 +82,16 @@ class Model:
     @cached_property
     def compiled(self) -> CompiledModel:
         """Generated code and DAESystem, from the disk cache when the sources are unchanged."""
-        key = self._timed("cache", cache.model_key, self.path, self.model_name, self.roots)
+        key = self._timed("cache", cache.model_key, self.source_file, self.model_name, self.roots)
         source = cache.load(key)
         if source is not None:
             namespace = self._timed("load", cache.load_namespace, key, source) or \
-                self._timed("load", load_source, source, self.model_name or self.path.stem)
+                self._timed("load", load_source, source, self.display_name)
             system = namespace["make_system"](source)
             system.reselect = reselector(lambda: self.structured)
             return CompiledModel(source, system, None)
         compiled = self._timed("codegen", generate, self.structured)
-        cache.store(key, compiled.source)
+        cache.store(key, compiled.source, self.flat.sources)
         return compiled
 
     @property
@@ -168,8 +174,15 @@ class Model:
 
         return explain(self.flat, self.structured, name)
 
+    @property
+    def display_name(self) -> str:
+        """The model's name for file names and messages: `-m`'s last part, else the file's stem."""
+        if self.model_name:
+            return self.model_name.rsplit(".", 1)[-1]
+        return self.path.stem if self.path is not None else "model"
+
     def __repr__(self) -> str:
-        return f"Model({str(self.path)!r}, {self.model_name!r})"
+        return f"Model({str(self.path) if self.path is not None else None!r}, {self.model_name!r})"
 
     def _repr_markdown_(self) -> str:
         """A notebook summary: name, description, counts and experiment."""
@@ -201,6 +214,23 @@ def _reporting(system, progress):
                    reselect=None if reselect is None else reselect_reporting)
 
 
-def load(path: str | Path, model: str | None = None, libs: list[str] | None = None) -> Model:
-    """Open a model: `load("models/electrical/RLC.mph")` or `load(path, "Pkg.Model", libs=[...])`."""
+def _source_file(path: Path | None) -> Path | None:
+    """The file a model path stands for: the file itself, or the `package.mph|.mo` of a library folder."""
+    if path is None or not path.is_dir():
+        return path
+    found = package_file(path)
+    if found is None:
+        raise ModelUsageError(f"{path} is a folder without package.mph or package.mo (not a library)")
+    return found
+
+
+def load(path: str | Path | None, model: str | None = None, libs: list[str] | None = None) -> Model:
+    """Open a model: `load("models/electrical/RLC.mph")`, `load(path, "Pkg.Model", libs=[...])`.
+
+    `path` may be a `.mph`/`.mo` file, a library folder (with `package.mph` or
+    `package.mo`) or None, when `model` is a full name found in `libs`, `MPHPATH`,
+    `MODELICAPATH` or the bundled library.
+    """
+    if path is None and not model:
+        raise ModelUsageError("name the model: give a file, or a full class name with `model`")
     return Model(path, model, libs)

@@ -63,6 +63,13 @@ def test_three_import_forms(text, kind, alias):
     assert imp.name == (ref("A.B.C") if kind == "single" else ref("A.B"))
 
 
+def test_import_of_several_names_is_one_single_import_each():
+    """MLS §13.2.1: `import A.B.{C, D};` imports `A.B.C` and `A.B.D`."""
+    imports = elements("import A.B.{C, D} \"two\";")
+    assert imports == (ast.Import(ref("A.B.C"), "single", None, "two"), ast.Import(ref("A.B.D"), "single", None, "two"))
+    assert (imports[1].name.parts[-1].span.line, imports[1].name.parts[-1].span.col) == (2, 16)
+
+
 def test_within_clause_and_several_classes():
     module = parse("within A.B; model M end M; model N end N;")
     assert module.within == ref("A.B") and [c.name for c in module.classes] == ["M", "N"]
