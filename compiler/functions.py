@@ -75,6 +75,7 @@ def call_function(builder, node: ast.Call, args: list, named: dict, lexical: Cla
         suggestions = closest(node.func.dotted, candidates)
         notes = (Note(f"did you mean {' or '.join(f'`{s}`' for s in suggestions)}?"),) if suggestions else ()
         raise StructuralError("EN002", f"unknown function `{node.func.dotted}`", node.func.span, notes)
+    builder.world.require_supported(cls, node.func.span)
     if cls.restriction != "function":
         raise StructuralError("EN002", f"`{node.func.dotted}` is a {cls.restriction}, not a function", node.span)
     info = function_info(builder, cls)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import difflib
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..lang import ast
@@ -343,7 +343,20 @@ class ClassWorld:
                     return None
                 raise self.unknown(part, span, cls)
             cls = member.cls
+        if not quiet:
+            self.require_supported(cls, span)
         return cls
+
+    def require_supported(self, cls: ClassRef, use: Span | None = None) -> None:
+        """Raise the EP014 errors of constructs outside the subset written in `cls`, now that it is used.
+
+        The parser attaches them to their class instead of refusing the file
+        (`ast.ClassDef.unsupported`), so only a class a model needs is refused.
+        """
+        if cls.cdef is None or not cls.cdef.unsupported:
+            return
+        notes = (Note(f"`{cls.full_name}` is used here", use),) if use is not None else ()
+        raise CompileError([replace(d, notes=d.notes + notes) for d in cls.cdef.unsupported])
 
     def resolve_class_ref(self, ref: ast.ComponentRef, lexical: ClassRef | None,
                           span: Span | None = None, quiet: bool = False) -> ClassRef | None:
@@ -355,7 +368,13 @@ class ClassWorld:
 
     def unknown(self, name: str, span: Span | None, within: ClassRef | None = None,
                 lexical: ClassRef | None = None, extra: list[str] | tuple = ()) -> CompileError:
-        """The EN001 error for unknown `name`, suggesting the closest visible names."""
+        """The EN001 error for unknown `name`, suggesting the closest visible names.
+
+        A class that holds a construct outside the subset gets that error
+        instead (an enumeration's literals are unknown because the enumeration is).
+        """
+        if within is not None:
+            self.require_supported(within, span)
         where = f" in `{within.full_name}`" if within is not None else ""
         candidates = self.candidates(within, lexical) + list(extra)
         suggestions = closest(name, candidates)

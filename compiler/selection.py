@@ -22,10 +22,16 @@ DEFAULT_TIERS = (("model",), ("block", "class"))
 
 def choose_model(modules: list[ast.Module], world: ClassWorld, model_name: str | None) -> ClassRef:
     """The class to flatten: `model_name`, else the default model of the files (EF001 if none or unclear)."""
-    if model_name:
-        return named_class(world, model_name)
+    chosen = named_class(world, model_name) if model_name else _default(modules, world)
+    world.require_supported(chosen)
+    return chosen
+
+
+def _default(modules: list[ast.Module], world: ClassWorld) -> ClassRef:
+    """The only non-partial model of the files, else the only block or class (see the module docstring)."""
+    candidates: list[ClassRef] = []
     for restrictions in DEFAULT_TIERS:
-        candidates: list[ClassRef] = []
+        candidates = []
         for cls in world.module_classes:
             _collect(cls, world, restrictions, candidates)
         if len(candidates) > 1:

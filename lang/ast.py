@@ -444,6 +444,9 @@ class ClassDef(Node):
     encapsulated: bool = False
     description: str = ""
     protected: bool = False
+    unsupported: tuple = field(default=(), compare=False, repr=False)
+    """`EP014` diagnostics of constructs outside the subset written in this class (not in its nested
+    classes): reported when the class is used, so an unused class does not refuse its file."""
 
 
 Element = Union[Component, Extends, Import, ClassDef]

@@ -15,7 +15,7 @@ from lark import Lark
 
 from . import ast
 from .engine import Tok as Token
-from .diagnostics import DiagnosticSink
+from .diagnostics import Diagnostic, DiagnosticSink
 from .source import Span
 
 UNSUPPORTED_PREFIXES = {"REDECLARE", "INNER", "OUTER", "REPLACEABLE", "STREAM", "EXPANDABLE", "OPERATOR"}
@@ -303,16 +303,28 @@ class AstBuilder:
     def __init__(self) -> None:
         self.filename = "<string>"
         self.sink = DiagnosticSink()
+        self.pending: list[Diagnostic] = []
+        """Unsupported constructs met since the last class was completed (see `_unsupported`)."""
 
     def reset(self, filename: str, sink: DiagnosticSink) -> None:
         """Start a new file."""
-        self.filename, self.sink = filename, sink
+        self.filename, self.sink, self.pending = filename, sink, []
 
     def _token_span(self, token: Token) -> Span:
         return Span(self.filename, token.line, token.column, token.end_line, token.end_column)
 
     def _unsupported(self, token: Token, message: str | None = None) -> None:
-        self.sink.error("EP014", message or f"`{token.value}` {OUTSIDE}", self._token_span(token))
+        """Note a construct outside the subset; the class holding it carries the error (`ClassDef.unsupported`).
+
+        Reductions run bottom-up, so the innermost class completed after the
+        construct is the one that holds it: the error is reported only if that
+        class is used, and a file is not refused for a class no model needs.
+        """
+        self.pending.append(Diagnostic("EP014", message or f"`{token.value}` {OUTSIDE}", self._token_span(token)))
+
+    def _claim_unsupported(self) -> tuple[Diagnostic, ...]:
+        claimed, self.pending = tuple(self.pending), []
+        return claimed
 
     # -- file and classes
 
@@ -324,6 +336,7 @@ class AstBuilder:
                 within = child.value
             else:
                 classes.append(child)
+        self.sink.diagnostics += self._claim_unsupported()  # outside every class: nothing to defer to
         return ast.Module(tuple(classes), within, self.filename, span=span)
 
     def within_clause(self, span, children):
@@ -337,7 +350,8 @@ class AstBuilder:
         flags = {t.type for t in _tokens(children[:-2], "ENCAPSULATED", "PARTIAL")}
         restriction, spec = children[-2], children[-1]
         return ast.ClassDef(spec.name, restriction, spec.body, partial="PARTIAL" in flags,
-                            encapsulated="ENCAPSULATED" in flags, description=spec.description, span=span)
+                            encapsulated="ENCAPSULATED" in flags, description=spec.description,
+                            unsupported=self._claim_unsupported(), span=span)
 
     def class_restriction(self, span, children):
         for token in children[:-1]:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from mphlang.lang import ast
 from mphlang.lang.diagnostics import CompileError
 from mphlang.lang.parser import parse_file
 
@@ -30,15 +31,31 @@ def expectations(path: Path) -> set[tuple[int, str, int]]:
             for number, line in enumerate(text.splitlines(), 1) for m in EXPECT.finditer(line)}
 
 
+def reported(path: Path) -> list:
+    """The parser's errors for `path`; for a file that parses, the EP014 errors its classes carry.
+
+    A construct outside the subset does not refuse the file: the class holding it carries the
+    error (`ClassDef.unsupported`), reported when a model uses that class.
+    """
+    try:
+        module = parse_file(path)
+    except CompileError as err:
+        return err.diagnostics
+    return [d for cls in module.classes for d in _carried(cls)]
+
+
+def _carried(cls) -> list:
+    nested = [e for e in getattr(cls.body, "elements", ()) if isinstance(e, ast.ClassDef)]
+    return list(cls.unsupported) + [d for inner in nested for d in _carried(inner)]
+
+
 @pytest.mark.parametrize("path", FIXTURES, ids=[p.stem for p in FIXTURES])
 def test_error_fixture(path):
     expected = expectations(path)
     assert expected, f"{path.name} announces no error"
-    with pytest.raises(CompileError) as info:
-        parse_file(path)
-    diagnostics = info.value.diagnostics
-    reported = {(d.span.line, d.code, d.span.col) for d in diagnostics}
-    assert reported == expected, "\n\n".join(d.render() for d in diagnostics)
+    diagnostics = reported(path)
+    reported_set = {(d.span.line, d.code, d.span.col) for d in diagnostics}
+    assert reported_set == expected, "\n\n".join(d.render() for d in diagnostics)
     for diagnostic in diagnostics:
         _check_rendering(diagnostic, path)
 
@@ -58,9 +75,7 @@ def test_fixtures_cover_every_required_kind():
 
 
 def test_each_unsupported_construct_is_named():
-    with pytest.raises(CompileError) as info:
-        parse_file(ERRORS / "unsupported_constructs.mph")
-    messages = " ".join(d.message for d in info.value.diagnostics)
+    messages = " ".join(d.message for d in reported(ERRORS / "unsupported_constructs.mph"))
     for word in ("replaceable", "redeclare", "inner", "outer", "stream", "expandable", "external",
                  "conditional components"):
         assert f"`{word}` is not supported by mphlang" in messages or f"{word} (" in messages, word
