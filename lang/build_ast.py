@@ -322,9 +322,15 @@ class AstBuilder:
         """
         self.pending.append(Diagnostic("EP014", message or f"`{token.value}` {OUTSIDE}", self._token_span(token)))
 
-    def _claim_unsupported(self) -> tuple[Diagnostic, ...]:
-        claimed, self.pending = tuple(self.pending), []
-        return claimed
+    def _claim_unsupported(self, span: Span | None) -> tuple[Diagnostic, ...]:
+        """The pending diagnostics written inside `span` (a class just completed); the others stay."""
+        if span is None:
+            claimed, self.pending = tuple(self.pending), []
+            return claimed
+        start, end = (span.line, span.col), (span.end_line, span.end_col)
+        inside = [d for d in self.pending if start <= (d.span.line, d.span.col) < end]
+        self.pending = [d for d in self.pending if d not in inside]
+        return tuple(inside)
 
     # -- file and classes
 
@@ -336,7 +342,7 @@ class AstBuilder:
                 within = child.value
             else:
                 classes.append(child)
-        self.sink.diagnostics += self._claim_unsupported()  # outside every class: nothing to defer to
+        self.sink.diagnostics += self._claim_unsupported(None)  # outside every class: nothing to defer to
         return ast.Module(tuple(classes), within, self.filename, span=span)
 
     def within_clause(self, span, children):
@@ -349,9 +355,10 @@ class AstBuilder:
     def class_definition(self, span, children):
         flags = {t.type for t in _tokens(children[:-2], "ENCAPSULATED", "PARTIAL")}
         restriction, spec = children[-2], children[-1]
-        return ast.ClassDef(spec.name, restriction, spec.body, partial="PARTIAL" in flags,
+        whole = restriction.span.to(span) if span is not None else restriction.span  # from the first keyword
+        return ast.ClassDef(spec.name, restriction.text, spec.body, partial="PARTIAL" in flags,
                             encapsulated="ENCAPSULATED" in flags, description=spec.description,
-                            unsupported=self._claim_unsupported(), span=span)
+                            unsupported=self._claim_unsupported(whole), span=span)
 
     def class_restriction(self, span, children):
         for token in children[:-1]:
@@ -359,7 +366,7 @@ class AstBuilder:
         main = children[-1]
         if main.type == "OPERATOR":
             self._unsupported(main)
-        return main.value if main.value in ast.RESTRICTIONS else "class"
+        return _Text(main.value if main.value in ast.RESTRICTIONS else "class", span)
 
     def long_class_specifier(self, span, children):
         name, body, end_name = children[0], children[-2], children[-1]
@@ -442,8 +449,33 @@ class AstBuilder:
         return token
 
     def class_element(self, span, children):
-        cls = children[-1]
+        cls = _of_type(children, ast.ClassDef)
         return replace(cls, final=True) if _tokens(children, "FINAL") else cls
+
+    def constraining_clause(self, span, children):
+        self._unsupported(children[0])
+        return None
+
+    def element_redeclaration(self, span, children):
+        """`redeclare ...` in a modification: noted (EP014 when its class is used) and dropped."""
+        self._unsupported(children[0])
+        return None
+
+    def element_replaceable(self, span, children):
+        self._unsupported(children[0])
+        return None
+
+    def replaceable_argument(self, span, children):
+        return None
+
+    def redeclaration_argument(self, span, children):
+        return None
+
+    def short_class_definition(self, span, children):
+        return None
+
+    def component_clause1(self, span, children):
+        return None
 
     def import_alias(self, span, children):
         return ast.Import(children[1], "alias", children[0].value, _description(children).text, span=span)
@@ -471,7 +503,7 @@ class AstBuilder:
 
     def component_clause(self, span, children):
         final = bool(_tokens(children, "FINAL"))
-        rest = [c for c in children if not isinstance(c, Token)]
+        rest = [c for c in children if not isinstance(c, Token) and c is not None]
         prefix, type_name, rest = _prefix_and_type(rest)
         decls = rest[-1]
         type_dims = _dims(rest[:-1])
