@@ -43,6 +43,8 @@ SECTION = re.compile(r"section\s*=\s*\{([^}]*)\}")
 WITHIN = re.compile(r"^\s*within\s+([\w.]+)\s*;", re.M)
 UNSUPPORTED_CODES = {"EP014"}
 """Diagnostic codes that mean "a Modelica construct outside the .mph subset"."""
+STARTUP_SECONDS = 300
+"""A new worker imports the compiler before its first test (not counted in the test's time limit)."""
 PASS_OUTCOMES = ("pass", "unsupported", "refused", "failed", "error")
 FAIL_OUTCOMES = ("refused", "unsupported", "accepted", "error")
 
@@ -114,7 +116,7 @@ def run_test(test: TestCase) -> Outcome:
 
     started = time.perf_counter()
     try:
-        model = mphlang.load(test.path, test.name)
+        model = mphlang.load(test.path, _model_name(test))
         model.flat  # noqa: B018 - compile stage by stage, so a failure names its stage
         result = model.simulate()
     except CompileError as err:
@@ -127,6 +129,14 @@ def run_test(test: TestCase) -> Outcome:
         outcome = "refused" if not test.should_pass else "failed"
         return Outcome(test, outcome, _one_line(result.message), "run", seconds)
     return Outcome(test, "pass" if test.should_pass else "accepted", "", "", seconds)
+
+
+def _model_name(test: TestCase) -> str | None:
+    """The test's class, or None for a test that is a package: its model is the file's default one."""
+    from mphlang.lang.parser import parse_file
+
+    classes = parse_file(test.path).classes
+    return None if classes and classes[0].restriction == "package" else test.name
 
 
 def _refusal(test: TestCase, diagnostics, seconds: float) -> Outcome:
@@ -155,6 +165,7 @@ def _worker(conn, memory_mb: int) -> None:
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     import mphlang.session  # noqa: F401 - import the compiler once, not per test
 
+    conn.send("ready")
     while True:
         test = conn.recv()
         if test is None:
@@ -177,6 +188,9 @@ class Worker:
         self.process = multiprocessing.Process(target=_worker, args=(child, memory_mb), daemon=True)
         self.process.start()
         child.close()
+        if not self.conn.poll(STARTUP_SECONDS) or self.conn.recv() != "ready":
+            self.stop()
+            raise SystemExit(f"a worker did not start within {STARTUP_SECONDS} s")
         self.test: TestCase | None = None
         self.deadline = 0.0
         self.started = 0.0
@@ -191,6 +205,13 @@ class Worker:
         self.process.kill()
         self.process.join()
         self.conn.close()
+
+
+class _Stopped:
+    """The place of a worker that was stopped when no test was left for a replacement."""
+
+    test = None
+    process = None
 
 
 def run_all(tests: list[TestCase], jobs: int, timeout: float, memory_mb: int, report) -> list[Outcome]:
@@ -216,12 +237,12 @@ def run_all(tests: list[TestCase], jobs: int, timeout: float, memory_mb: int, re
                 report(outcome)
                 if outcome.code in ("timeout", "crash"):
                     worker.stop()
-                    workers[index] = Worker(memory_mb)
+                    workers[index] = Worker(memory_mb) if pending else _Stopped()
                 else:
                     worker.test = None
     finally:
         for worker in workers:
-            if worker.process.is_alive():
+            if worker.process is not None and worker.process.is_alive():
                 worker.conn.send(None)
                 worker.process.join(timeout=5)
                 if worker.process.is_alive():
@@ -288,7 +309,7 @@ def _percent(part: int, whole: int) -> str:
 
 def failures(outcomes: list[Outcome]) -> str:
     """Every test that did not do what it should, grouped by outcome, with its first message."""
-    wrong = [o for o in outcomes if o.outcome not in ("pass", "refused")]
+    wrong = [o for o in outcomes if o.outcome != ("pass" if o.test.should_pass else "refused")]
     lines = []
     for outcome in sorted(wrong, key=lambda o: (o.outcome, o.code, o.test.name)):
         expect = "pass" if outcome.test.should_pass else "fail"

@@ -15,21 +15,24 @@ Per set:
   CONNECTION, detail the first `connect(a, b)` naming that member;
 - flow variables sum to zero with sign +1 inside and -1 outside; origin FLOW_SUM;
 - causal variables (`input`/`output`) are made equal; a set has at most one
-  source (an inside `output` or an outside `input`): two are EF003.
+  source (an inside `output` or an outside `input`): two are EF003;
+- constants and parameters give no equation (their values are known; MLS §9.2);
+  a causal, constant or parameter variable connected to one that is not is EF022
+  (MLS §9.3).
 Flow variables of connectors that are not connected as inside connectors get
 `= 0` (origin UNCONNECTED_FLOW); that includes the model's own connectors.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import symengine as se
 
 from ..lang.diagnostics import Diagnostic, Note
 from ..lang.source import Span
 from . import symbolic
-from .flat import FlatEquation, Origin, OriginKind
+from .flat import FlatAssert, FlatEquation, Origin, OriginKind
 from .instantiate import Instance
 
 
@@ -56,6 +59,8 @@ class ConnectionResult:
     errors: list[Diagnostic]
     unsourced_inputs: list[Instance]
     """Inside inputs that no connection feeds (flatten checks them against bindings and equations)."""
+    asserts: list[FlatAssert] = field(default_factory=list)
+    """Connected constants and parameters must be equal (MLS §9.2): checked like `assert`s."""
 
 
 class _UnionFind:
@@ -111,6 +116,9 @@ def resolve_connections(records: list[ConnectRecord], connectors: list[tuple[Ins
         if leaves[0].flow:
             result.equations.append(_flow_sum(keys, members, first_record[keys[0]]))
             continue
+        if leaves[0].variability in ("constant", "parameter"):
+            result.asserts += _equal_values(keys, members, first_record)  # known values: checked, not solved
+            continue
         sources = [k for k in keys if _is_source(members[k], k[1])]
         root = sources[0] if len(sources) == 1 else keys[0]
         for key in keys:
@@ -148,6 +156,11 @@ def _pair_leaves(record: ConnectRecord, errors: list[Diagnostic]) -> list[tuple[
     mismatch = sorted(set(leaves_a) ^ set(leaves_b))
     if not mismatch:
         mismatch = [n for n in leaves_a if leaves_a[n].flow != leaves_b[n].flow]
+    if not mismatch:
+        kinds = [n for n in leaves_a if _connect_kind(leaves_a[n]) != _connect_kind(leaves_b[n])]
+        if kinds:
+            errors.append(_kind_mismatch(record, leaves_a[kinds[0]], leaves_b[kinds[0]]))
+            return []
     if mismatch:
         errors.append(Diagnostic(
             "EF002",
@@ -159,6 +172,25 @@ def _pair_leaves(record: ConnectRecord, errors: list[Diagnostic]) -> list[tuple[
         ))
         return []
     return [(leaves_a[name], leaves_b[name]) for name in leaves_a]
+
+
+def _connect_kind(leaf: Instance) -> tuple[str, str]:
+    """What a connected variable must match (MLS §9.3): its type, and causal, constant, parameter or neither."""
+    if leaf.variability in ("constant", "parameter"):
+        return leaf.cls.name, leaf.variability
+    return leaf.cls.name, "causal" if leaf.causality else "acausal"
+
+
+def _kind_mismatch(record: ConnectRecord, a: Instance, b: Instance) -> Diagnostic:
+    def described(leaf: Instance) -> str:
+        type_name, kind = _connect_kind(leaf)
+        return f"{type_name}, " + {"causal": leaf.causality, "acausal": "neither input nor output"}.get(kind, kind)
+
+    return Diagnostic(
+        "EF022", f"`{a.path}` ({described(a)}) cannot be connected to `{b.path}` ({described(b)}): "
+        "connected variables must have the same type and both be causal, constant or parameter, or neither "
+        "(MLS §9.3)", record.span,
+        (Note(f"`{a.path}` is declared here", a.span), Note(f"`{b.path}` is declared here", b.span)))
 
 
 def _relative(path: str, prefix: str) -> str:
@@ -182,6 +214,21 @@ def _flow_sum(keys: list, members: dict, record: ConnectRecord) -> FlatEquation:
     origin = Origin(OriginKind.FLOW_SUM, record.component, detail)
     text = "".join(("+ " if inside else "- ") + path + " " for path, inside in keys).removeprefix("+ ")
     return FlatEquation(se.Add(*terms), origin, record.span, text + "= 0")
+
+
+def _equal_values(keys: list, members: dict, first_record: dict) -> list[FlatAssert]:
+    """`assert(member == root)` for each other member of a set of constants or parameters."""
+    root = members[keys[0]]
+    checks = []
+    for key in keys[1:]:
+        member = members[key]
+        if member.path == root.path:
+            continue
+        condition = se.Eq(symbolic.var(member.path), symbolic.var(root.path))
+        record = first_record[key]
+        checks.append(FlatAssert(condition, f"the connected {member.variability}s `{member.path}` and "
+                                 f"`{root.path}` differ (MLS §9.2)", record.component, record.span))
+    return checks
 
 
 def _check_sources(keys: list, members: dict, first_record: dict, result: ConnectionResult) -> None:

@@ -21,6 +21,10 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EN001 | unknown name (with closest-name suggestions) |
 | EN002 | unknown function, or a call of something that is not a function |
 | EN003 | a class used as a value, or a package element that is not a constant |
+| EN004 | a library file that does not define exactly the class its name promises (MLS §13.4) |
+| EN005 | a library file whose `within` does not name the package of its folder (MLS §13.4) |
+| EN006 | a protected element used from outside its class (MLS §4.1) |
+| EN007 | a lookup the rules forbid: through a partial or non-package class, an import conflict or an import from a non-package (MLS §5.3.2, §13.2.1) |
 | EI001 | `extends` cycle (the chain is shown), or a cycle of short classes |
 | EI002 | modification of a `final` element |
 | EI003 | a non-parameter where a value must be known while flattening (sizes, `for` ranges, `if` on parameters, subscripts) |
@@ -30,7 +34,17 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI007 | a parameter without a value where its value is needed |
 | EI008 | a binding whose array shape does not match the declaration |
 | EI009 | a modifier naming an element or attribute that does not exist |
-| EF001 | no model, or several candidate models and no `-m` |
+| EI020 | an element named `Real`, `Integer`, `Boolean` or `String` (MLS §4.8) |
+| EI021 | a rule of connectors, records, packages or blocks broken (MLS §4.6) |
+| EI022 | a base class of a kind the class may not extend (MLS §7.1.3) |
+| EI023 | a predefined-type, array or prefixed base combined with other elements (MLS §4.5.2) |
+| EI024 | a double declaration, or a component named as its type (MLS §4.2, §7.3) |
+| EI025 | an instance of a partial class, or a partial model simulated (MLS §4.4.2) |
+| EI026 | a type prefix not allowed on the component (MLS §4.4.2.2) |
+| EI027 | a connector component declared `parameter` or `constant` (MLS §9.3) |
+| EI028 | `time` used in a connector or record (MLS §3.6.7) |
+| EI029 | one element modified twice in a modification (MLS §7.2.4) |
+| EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |
 | EF004 | an input of a component without a source |
@@ -40,6 +54,9 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF008 | the two sides of an equation have different shapes |
 | EF009 | the model is not balanced (equations against unknowns) |
 | EF010 | a component breaking the local balance rule (reported with EF009) |
+| EF020 | a connector class with unequal numbers of flow and potential variables (MLS §9.3.1) |
+| EF021 | a `connect` argument nested deeper than `m.c` (MLS §9.1) |
+| EF022 | a causal, constant or parameter variable connected to one that is not (MLS §9.3) |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
 | EF103 | an index out of range |
@@ -58,7 +75,7 @@ from ..lang import ast
 from ..lang.memory import gc_paused
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
-from . import symbolic
+from . import restrictions, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import (
@@ -85,6 +102,7 @@ def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | 
         world = ClassWorld(modules, libs)
         cls = choose_model(modules, world, model_name)
         tree = instantiate(cls, world, raise_errors=False)
+        tree.builder.errors += restrictions.connector_problems(tree)
         flat = Flattener(tree, world).run()
         flat = replace(flat, sources=Sources(dict(world.files), dict(world.top_files),
                                              tuple(str(r) for r in world.roots)))
@@ -140,6 +158,7 @@ class Flattener:
         result = resolve_connections(self.connects, self.interfaces)
         self.errors += result.errors
         self.equations += result.equations
+        self.asserts += result.asserts
         self._check_inputs(result.unsourced_inputs)
         self._mark_when_targets()
         self.errors = self.builder.errors + self.errors
@@ -472,8 +491,20 @@ class Flattener:
                 raise StructuralError("EF006", f"`{ref.dotted}` is not a connector", ref.span)
             first = self.tree.nodes.get(_join(scope.path, ref.parts[0].name))
             outside = first is not None and first.in_connector
+            if not outside and not self._connector_of_component(item, scope.path):
+                raise StructuralError("EF021", f"`{ref.dotted}` must be a connector of this class or of one of "
+                                      "its components (`c` or `m.c`, MLS §9.1), not one nested deeper",
+                                      ref.span)
             result.append((item, not outside))
         return result
+
+    def _connector_of_component(self, item: Instance, scope: str) -> bool:
+        """Whether the outermost connector holding `item` belongs to a component directly inside `scope`."""
+        outer = item
+        while outer.parent is not None and self.tree.nodes[outer.parent].in_connector:
+            outer = self.tree.nodes[outer.parent]
+        owner = self.tree.nodes.get(outer.parent) if outer.parent is not None else None
+        return owner is not None and owner.parent == scope
 
     def _when(self, eq: ast.WhenEquation, scope: _Scope) -> None:
         from .flat import WhenAction

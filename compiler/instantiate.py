@@ -24,7 +24,7 @@ import numpy as np
 from ..lang import ast
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
-from . import symbolic
+from . import restrictions, symbolic
 from .lookup import ClassRef, ClassWorld, Found, closest
 
 ATTRIBUTES = ("start", "fixed", "min", "max", "nominal", "unit", "displayUnit", "stateSelect", "quantity")
@@ -200,6 +200,8 @@ class Instantiator:
         self._error_keys: set = set()
         self.failed: set[str] = set()
         self._types: dict[tuple[int, int], tuple] = {}
+        self._leaves: dict[int, list] = {}
+        self._checked: set[int] = set()
         """Paths whose instantiation failed (already reported)."""
 
     # ------------------------------------------------------------ errors
@@ -240,7 +242,15 @@ class Instantiator:
             raise CompileError([Diagnostic("EI001", f"extends cycle: {names}", cls.cdef.span)])
         info = self._collect(cls, chain + (cls,))
         self._infos[id(cls)] = info
+        self.check_used(cls)
         return info
+
+    def check_used(self, cls: ClassRef) -> None:
+        """Record the static rules a class the model uses breaks (`compiler.restrictions`), once per class."""
+        if id(cls) not in self._checked:
+            self._checked.add(id(cls))
+            for problem in restrictions.class_problems(self.world, cls):
+                self.error(problem.code, problem.message, problem.span, *problem.notes)
 
     def _collect(self, cls: ClassRef, chain: tuple[ClassRef, ...]) -> ClassInfo:
         components, equations, algorithms, owners = [], [], [], {}
@@ -262,14 +272,24 @@ class Instantiator:
             elif isinstance(element, ast.Component) and element.name not in seen:
                 seen.add(element.name)
                 components.append((element, cls, ()))
+        self._check_duplicates(cls, components)
         if isinstance(cls.cdef.body, ast.LongClassBody):
             equations += [(section, cls) for section in cls.cdef.body.equations]
             algorithms += [(section, cls) for section in cls.cdef.body.algorithms]
         by_name = {comp.name: position for position, (comp, _, _) in enumerate(components)}
         return ClassInfo(cls, tuple(components), tuple(equations), tuple(algorithms), owners, by_name)
 
+    def _check_duplicates(self, cls: ClassRef, components: list) -> None:
+        """MLS §7.3: a component declared both locally and by a base (or by two bases) must be identical."""
+        inherited = {comp.name: comp for comp, _owner, via in components if via}
+        for element in cls.elements():
+            if isinstance(element, ast.Component) and inherited.get(element.name) not in (None, element):
+                self.error("EI024", f"`{element.name}` is declared here and inherited with a different "
+                           f"declaration (MLS §7.3)", element.span,
+                           Note("the other declaration", inherited[element.name].span))
+
     def _base_class(self, element: ast.Extends, cls: ClassRef) -> ClassRef | None:
-        base = self.world.resolve_class_ref(element.base, cls.parent or cls, element.base.span)
+        base = self.world.resolve_base(element, cls)
         base, _mods, _prefix, _dims = self.resolve_type(base, element.span)
         return None if base.is_builtin else base
 
@@ -298,6 +318,9 @@ class Instantiator:
         """The Mod of a written modification, its expressions bound to (`scope`, `lexical`)."""
         if modification is None:
             return Mod(final=final, each=each)
+        if len(modification.arguments) > 1:
+            for problem in restrictions.modification_problems(modification):
+                self.error(problem.code, problem.message, problem.span, *problem.notes)
         binding = None
         if modification.binding is not None:
             binding = BoundExpr(modification.binding, scope, lexical)
@@ -347,7 +370,9 @@ class Instantiator:
     # ------------------------------------------------------------ instances
 
     def root(self, cls: ClassRef) -> Instance:
-        """The instance of the simulated model."""
+        """The instance of the simulated model (not a partial class: MLS §4.4.2)."""
+        if cls.cdef is not None and cls.cdef.partial:
+            self.error("EI025", f"`{cls.full_name}` is partial and cannot be simulated (MLS §4.4.2)", cls.cdef.span)
         cls, mods, _prefix, _dims = self.resolve_type(cls, cls.cdef.span if cls.cdef else None)
         node = Instance("", cls, cls.restriction, self.merge_all(mods, cls.name))
         self.nodes[""] = node
@@ -400,6 +425,8 @@ class Instantiator:
         """Instance of declaration `comp` inside `node`, with merged modifications and evaluated sizes."""
         path = f"{node.path}.{comp.name}" if node.path else comp.name
         type_cls, base, type_mods, type_prefix, type_dims = self._declared_type(comp, owner)
+        if comp.protected or any(e.protected for e in via):
+            self._check_protected_modifier(node, comp)
         mods = [node.mod.children.get(comp.name)]
         mods += [self._extends_mod(node.path, ext, info).children.get(comp.name) for ext in via]
         mods.append(self.mod_from_ast(comp.modification, node.path, owner, final=comp.final))
@@ -428,13 +455,45 @@ class Instantiator:
             self.nodes[element_path] = element
         return array
 
+    def _check_protected_modifier(self, node: Instance, comp: ast.Component) -> None:
+        """MLS §4.1: a protected element cannot be modified by the declaration of its enclosing component."""
+        modification = node.decl.modification if node.decl is not None else None
+        for argument in modification.arguments if modification is not None else ():
+            if argument.name[0] == comp.name:
+                self.error("EN006", f"`{node.path}.{comp.name}` is protected and cannot be modified here "
+                           "(only in an extends clause; MLS §4.1)", argument.span)
+
     def _declared_type(self, comp: ast.Component, owner: ClassRef):
         """(declared class, resolved base, type modifications, prefix, dims) of a declaration (cached)."""
         key = (id(comp), id(owner))
         if key not in self._types:
             type_cls = self.world.resolve_class_ref(comp.type_name, owner, comp.type_name.span)
             self._types[key] = (type_cls, *self.resolve_type(type_cls, comp.span))
+            base, type_prefix = self._types[key][1], self._types[key][3]
+            for problem in restrictions.declaration_problems(comp, owner, type_cls, base, type_prefix,
+                                                             self.prefix_leaves):
+                self.error(problem.code, problem.message, problem.span, *problem.notes)
         return self._types[key]
+
+    def prefix_leaves(self, cls: ClassRef, visiting: frozenset = frozenset()) -> list:
+        """(dotted name, prefixes merged along the path) of every primitive variable declared in `cls`."""
+        if cls.is_builtin or id(cls) in visiting:
+            return []
+        if id(cls) in self._leaves:
+            return self._leaves[id(cls)]
+        leaves = []
+        for comp, owner, _via in self.class_info(cls).components:
+            found = self.guarded(lambda c=comp, o=owner: self._declared_type(c, o))
+            if found is None:
+                continue
+            base, prefix = found[1], _merge_prefix(comp.prefix, found[3])
+            if base.is_builtin:
+                leaves.append((comp.name, prefix))
+            else:
+                leaves += [(f"{comp.name}.{name}", _merge_prefix(prefix, inner))
+                           for name, inner in self.prefix_leaves(base, visiting | {id(cls)})]
+        self._leaves[id(cls)] = leaves
+        return leaves
 
     def _extends_mod(self, path: str, ext: ast.Extends, info: ClassInfo) -> Mod:
         key = (path, id(ext))
@@ -505,12 +564,21 @@ class Instantiator:
                 out[tuple(i - 1 for i in index)] = self._member(element, name, ref)
             return out
         found = self.child(inst, name)
+        if found is not None and self._protected(inst, name):
+            raise StructuralError("EN006", f"`{inst.path}.{name}` is protected: it can be used only inside "
+                                  f"`{inst.cls.full_name}` (MLS §4.1)", ref.span)
         if found is None:
             names = [] if inst.cls.is_builtin else [c[0].name for c in self.class_info(inst.cls).components]
             suggestions = [f"{inst.path}.{s}" for s in closest(name, names)]
             notes = (Note(f"did you mean {' or '.join(f'`{s}`' for s in suggestions)}?"),) if suggestions else ()
             raise StructuralError("EN001", f"`{inst.path}` has no component `{name}`", ref.span, notes)
         return found
+
+    def _protected(self, inst: Instance, name: str) -> bool:
+        """Whether component `name` of `inst` is protected: declared so, or inherited by a protected extends."""
+        info = self.class_info(inst.cls)
+        comp, _owner, via = info.components[info.by_name[name]]
+        return comp.protected or any(e.protected for e in via)
 
     def _subscript(self, inst: Instance, part: ast.RefPart, ref: ast.ComponentRef, index_value):
         if not inst.is_array:
@@ -544,12 +612,14 @@ class Instantiator:
         parts = ref.parts
         position = 0
         while found.cls is not None:
+            self.check_used(found.cls)
             position += 1
             if position >= len(parts):
                 raise StructuralError("EN003", f"`{ref.dotted}` is a class, not a value", ref.span)
             member = self.world.member(found.cls, parts[position].name)
             if member is None:
                 raise self.world.unknown(parts[position].name, ref.span, found.cls)
+            self.world.check_composite(found.cls, parts[position].name, ref.span)
             found = member
         if position != len(parts) - 1 or parts[position].subscripts:
             raise StructuralError("EN003", f"only scalar constants of packages can be referenced: `{ref.dotted}`",

@@ -244,7 +244,7 @@ class ClassWorld:
         try:
             for element in self._declared(cls)["#extends"]:
                 if isinstance(element, ast.Extends):
-                    base_cls = self.resolve_class_ref(element.base, cls.parent or cls, quiet=True)
+                    base_cls = self.resolve_base(element, cls, quiet=True)
                     found = self.member(base_cls, name) if base_cls is not None else None
                     if found is not None:
                         return found
@@ -288,6 +288,8 @@ class ClassWorld:
         return self._members[key]
 
     def _lookup_first(self, name: str, lexical: ClassRef | None) -> Found | None:
+        if name in BUILTINS:  # reserved: a class of that name is an error (restrictions, EI020)
+            return Found(cls=BUILTINS[name])
         for scope in lexical.scopes() if lexical is not None else ():
             found = self.member(scope, name) if scope.cdef is not None else None
             if found is not None:
@@ -295,6 +297,8 @@ class ClassWorld:
             found = self._through_imports(scope, name)
             if found is not None:
                 return found
+            if scope.cdef is not None and scope.cdef.encapsulated:
+                break  # MLS §5.3.1: lookup leaves an encapsulated class for the top level directly
         top = self.top_level(name)
         return Found(cls=top) if top is not None else None
 
@@ -305,27 +309,79 @@ class ClassWorld:
         return self._members[key]
 
     def _through_imports(self, scope: ClassRef, name: str) -> Found | None:
-        for element in self._imports(scope):
-            parts = tuple(p.name for p in element.name.parts)
-            if element.kind == "alias" and element.alias == name:
-                return Found(cls=self.resolve_class(parts, None, span=element.span))
-            if element.kind == "single" and parts[-1] == name:
-                return self._resolve_path(parts, element.span)
-            if element.kind == "wildcard":
-                package = self.resolve_class(parts, None, span=element.span)
-                found = self.member(package, name)
-                if found is not None:
-                    return found
-        return None
+        """`name` through the imports of `scope` (MLS §13.2.1): qualified ones first, then unqualified."""
+        imports = self._imports(scope)
+        named = [e for e in imports if e.kind != "wildcard" and
+                 (e.alias if e.kind == "alias" else e.name.parts[-1].name) == name]
+        if len(named) > 1:
+            raise _lookup_error("EN007", f"two imports bind the name `{name}` (MLS §13.2.1)", named[1].span,
+                                Note("the other import", named[0].span))
+        if named:
+            return self._import_target(named[0])
+        found = [(e, m) for e in imports if e.kind == "wildcard"
+                 for m in [self._public_member(self._import_package(e), name)] if m is not None]
+        if len({id(m.cls) if m.cls is not None else id(m.component) for _, m in found}) > 1:
+            raise _lookup_error("EN007", f"`{name}` is found by two unqualified imports (MLS §13.2.1)",
+                                found[1][0].span, Note("the other import", found[0][0].span))
+        return found[0][1] if found else None
 
-    def _resolve_path(self, parts: tuple[str, ...], span: Span | None) -> Found:
+    def _import_target(self, element: ast.Import) -> Found:
+        """What a qualified or renaming import names: a package, or a public element of a package."""
+        parts = tuple(p.name for p in element.name.parts)
         if len(parts) == 1:
-            return Found(cls=self.resolve_class(parts, None, span=span))
-        package = self.resolve_class(parts[:-1], None, span=span)
+            return Found(cls=self.resolve_class(parts, None, span=element.span))
+        package = self.resolve_class(parts[:-1], None, span=element.span)
+        self._require_package(package, element)
         found = self.member(package, parts[-1])
         if found is None:
-            raise self.unknown(parts[-1], span, package)
+            raise self.unknown(parts[-1], element.span, package)
+        if self._is_protected(package, parts[-1]):
+            raise _lookup_error("EN006", f"`{element.name.dotted}` is protected and cannot be imported "
+                                "(MLS §5.3.1)", element.span)
         return found
+
+    def _import_package(self, element: ast.Import) -> ClassRef:
+        package = self.resolve_class(tuple(p.name for p in element.name.parts), None, span=element.span)
+        self._require_package(package, element)
+        return package
+
+    def _require_package(self, cls: ClassRef, element: ast.Import) -> None:
+        if cls.restriction != "package":
+            raise _lookup_error("EN007", f"`{cls.full_name}` is a {cls.restriction}, not a package: imports "
+                                "take packages and their elements (MLS §13.2.1)", element.span)
+
+    def _public_member(self, package: ClassRef, name: str) -> Found | None:
+        """Member `name` of `package` if it is public (unqualified imports see only those)."""
+        return None if self._is_protected(package, name) else self.member(package, name)
+
+    def _is_protected(self, cls: ClassRef, name: str) -> bool:
+        element = self._declared(cls).get(name)
+        return element is not None and element.protected
+
+    def check_composite(self, cls: ClassRef, name: str, span: Span | None) -> None:
+        """The rules of looking up `name` inside class `cls` by a dotted name (MLS §5.3.2, §4.1).
+
+        The class must not be partial and must be a package, or hold only classes and constants,
+        unless the element is an encapsulated class; the element must be public.
+        """
+        if cls.cdef is None:
+            return
+        element = self._declared(cls).get(name)
+        if element is not None and element.protected:
+            raise _lookup_error("EN006", f"`{cls.full_name}.{name}` is protected: it can be used only inside "
+                                f"`{cls.full_name}` (MLS §4.1)", span)
+        if cls.cdef.partial:
+            raise _lookup_error("EN007", f"`{cls.full_name}` is partial: names cannot be looked up in it "
+                                "(MLS §5.3.2)", span)
+        encapsulated = isinstance(element, ast.ClassDef) and element.encapsulated
+        if cls.restriction != "package" and not encapsulated and not self._package_like(cls):
+            raise _lookup_error("EN007", f"`{cls.full_name}` is a {cls.restriction} with variables, not a "
+                                f"package: `{name}` can be looked up in it only if it is an encapsulated "
+                                "class (MLS §5.3.2)", span)
+
+    def _package_like(self, cls: ClassRef) -> bool:
+        """Whether `cls` holds only classes and constants (it may then be used like a package)."""
+        return all(e.prefix.variability == "constant" for e in cls.elements() if isinstance(e, ast.Component))
 
     def resolve_class(self, parts: tuple[str, ...], lexical: ClassRef | None,
                       span: Span | None = None, quiet: bool = False) -> ClassRef | None:
@@ -342,6 +398,8 @@ class ClassWorld:
                 if quiet:
                     return None
                 raise self.unknown(part, span, cls)
+            if not quiet:
+                self.check_composite(cls, part, span)
             cls = member.cls
         if not quiet:
             self.require_supported(cls, span)
@@ -357,6 +415,29 @@ class ClassWorld:
             return
         notes = (Note(f"`{cls.full_name}` is used here", use),) if use is not None else ()
         raise CompileError([replace(d, notes=d.notes + notes) for d in cls.cdef.unsupported])
+
+    def resolve_base(self, element: ast.Extends, cls: ClassRef, quiet: bool = False) -> ClassRef | None:
+        """The base class of `extends` clause `element` of class `cls`.
+
+        Its first name is looked up among the classes declared in `cls` itself (not the
+        inherited ones, which would make the lookup depend on its own result), then outward
+        from the enclosing class (MLS §5.6.1).
+        """
+        ref = element.base
+        local = None if ref.is_global else self._declared(cls).get(ref.parts[0].name)
+        if not isinstance(local, ast.ClassDef):
+            return self.resolve_class_ref(ref, cls.parent or cls, element.base.span, quiet)
+        found = self.nested(cls, local)
+        for part in ref.parts[1:]:
+            member = self.member(found, part.name)
+            if member is None or member.cls is None:
+                if quiet:
+                    return None
+                raise self.unknown(part.name, ref.span, found)
+            found = member.cls
+        if not quiet:
+            self.require_supported(found, ref.span)
+        return found
 
     def resolve_class_ref(self, ref: ast.ComponentRef, lexical: ClassRef | None,
                           span: Span | None = None, quiet: bool = False) -> ClassRef | None:
@@ -412,6 +493,10 @@ class ClassWorld:
             if cls is not None:
                 packages.append(cls)
         return packages
+
+
+def _lookup_error(code: str, message: str, span: Span | None, *notes: Note) -> CompileError:
+    return CompileError([Diagnostic(code, message, span, tuple(notes))])
 
 
 def _file_start(module: ast.Module) -> Span:

@@ -18,12 +18,18 @@ from .lookup import ClassRef, ClassWorld
 
 DEFAULT_TIERS = (("model",), ("block", "class"))
 """Restrictions that can be the default model, in order of preference."""
+NOT_SIMULATED = ("package", "function", "type")
+"""Restrictions of classes that `-m` cannot name: they have no instance to simulate."""
 
 
 def choose_model(modules: list[ast.Module], world: ClassWorld, model_name: str | None) -> ClassRef:
     """The class to flatten: `model_name`, else the default model of the files (EF001 if none or unclear)."""
     chosen = named_class(world, model_name) if model_name else _default(modules, world)
     world.require_supported(chosen)
+    if chosen.restriction in NOT_SIMULATED:
+        span = chosen.cdef.span if chosen.cdef is not None else None
+        raise CompileError([Diagnostic("EF001", f"`{chosen.full_name}` is a {chosen.restriction}, which cannot be "
+                                       "simulated", span, (Note("name a model, block or class with -m"),))])
     return chosen
 
 

@@ -75,16 +75,18 @@ def tour_section() -> str:
 
 
 def library_section() -> str:
-    """One row per library package: its classes by kind."""
-    from mphlang.lang import ast
-    from mphlang.lang.parser import parse_file
+    """One row per library package (a folder): its classes by kind, in package.order order."""
+    from mphlang.compiler.lookup import ClassWorld
+    from mphlang.library import LIBRARY_DIR, top_level_names
 
+    world = ClassWorld([])
     rows = ["| package | description | classes |", "|---|---|---|"]
-    for path in sorted((ROOT / "library").glob("*.mph")):
-        for package in parse_file(str(path)).classes:
-            inner = [e for e in getattr(package.body, "elements", ()) if isinstance(e, ast.ClassDef)]
-            names = ", ".join(f"{'*' if c.partial else ''}{c.name}" for c in inner)
-            rows.append(f"| [{package.name}](library/{path.name}) | {package.description} | {names} |")
+    for name in sorted(top_level_names([LIBRARY_DIR])):
+        package = world.top_level(name)
+        classes = [found.cls for found in (world.member(package, n) for n in world.member_names(package))
+                   if found is not None and found.cls is not None]
+        names = ", ".join(f"{'*' if c.cdef.partial else ''}{c.name}" for c in classes)
+        rows.append(f"| [{name}](library/{name}/) | {package.cdef.description} | {names} |")
     return "\n".join(rows) + "\n\n`*` marks partial classes (bases to extend).\n"
 
 

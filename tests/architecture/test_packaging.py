@@ -6,7 +6,6 @@ from the wheel while an editable install still works; this test catches it.
 
 from __future__ import annotations
 
-import fnmatch
 import tomllib
 from pathlib import Path
 
@@ -40,11 +39,20 @@ def test_every_listed_package_exists():
 
 
 def test_every_data_file_is_covered_by_package_data():
+    """Every grammar, library file and package.order is matched by a package-data glob of its package.
+
+    A data file belongs to the nearest enclosing Python package (library sub-folders are plain
+    folders); setuptools expands the patterns as globs from that package's folder (`**` recursive).
+    """
     data = CONFIG.get("package-data", {})
     for package, folder in CONFIG["package-dir"].items():
-        for path in (ROOT / folder).rglob("*"):
-            if path.suffix not in (".mph", ".lark") or not path.is_file():
+        base = ROOT / folder
+        for path in base.rglob("*"):
+            if not path.is_file() or not (path.suffix in (".mph", ".lark") or path.name == "package.order"):
                 continue
-            owner = ".".join((package,) + path.parent.relative_to(ROOT / folder).parts)
-            patterns = data.get(owner, [])
-            assert any(fnmatch.fnmatch(path.name, p) for p in patterns), f"{path} not in package-data of {owner}"
+            owner_dir = path.parent
+            while owner_dir != base and not (owner_dir / "__init__.py").is_file():
+                owner_dir = owner_dir.parent
+            owner = ".".join((package,) + owner_dir.relative_to(base).parts)
+            covered = {match for pattern in data.get(owner, []) for match in owner_dir.glob(pattern)}
+            assert path in covered, f"{path} not in package-data of {owner}"

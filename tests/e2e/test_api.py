@@ -41,7 +41,7 @@ def rlc_capacitor_voltage(t, R=10.0, L=10e-3, C=100e-6):
 def test_printing_the_flat_model_gives_the_flatten_text(rlc):
     assert str(rlc.flat) == rlc.flat.pretty()
     assert str(rlc.flat).startswith("class RLC")
-    assert "c.i = c.C*der(c.v);  // component (c) at Electrical.mph:49" in str(rlc.flat)
+    assert "c.i = c.C*der(c.v);  // component (c) at Capacitor.mph:6" in str(rlc.flat)
 
 
 def test_check_returns_the_report_that_prints_as_mph_check(rlc):

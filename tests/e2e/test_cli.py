@@ -43,7 +43,7 @@ def test_flatten_tags_equations_with_their_origin(mph):
     done = mph("flatten", RLC)
     assert done.returncode == 0, done.stderr
     assert "connect(" in done.stdout or "connection" in done.stdout
-    assert "Electrical.mph" in done.stdout
+    assert "Resistor.mph" in done.stdout and "OnePort.mph" in done.stdout
 
 
 def test_simulate_writes_csv_matching_the_analytic_first_order_response(mph, tmp_path):

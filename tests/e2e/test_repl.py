@@ -37,7 +37,7 @@ def test_every_command_through_a_pipe(mph, tmp_path):
     assert all(command in out["help"] for command in ("load FILE [MODEL]", "simulate [STOP]", "value VAR [T]"))
     assert out["vars c.*"].splitlines()[0].split() == ["name", "kind", "unit", "value/start", "description"]
     assert "c.C    parameter   F     0.0001" in out["vars c.*"]
-    assert "der(l.i)*l.L = l.v;  // component (l) at Electrical.mph:56" in out["eqs l.i"]
+    assert "der(l.i)*l.L = l.v;  // component (l) at Inductor.mph:6" in out["eqs l.i"]
     assert out["show l.i"].startswith("l.i: state") and "start = 0 (fixed)" in out["show l.i"]
     assert "DAE index before reduction: 1" in out["structure"]
     assert out["flat"].startswith("class RLC")

@@ -9,12 +9,13 @@ LIBRARY_TESTS = ROOT / "tests" / "library" / "models"
 
 # (test file, model, relation text that must be an indicator or a time event, library source line)
 def _line_of(package: str, text: str) -> str:
-    """`Package.mph:LINE:COL` of the first line of library/Package.mph containing `text`."""
-    path = Path(__file__).resolve().parents[2] / "library" / f"{package}.mph"
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
-        if text in line:
-            return f"{package}.mph:{number}:{len(line) - len(line.lstrip()) + 1}"
-    raise AssertionError(f"{text!r} not in {path}")
+    """`Class.mph:LINE:COL` of the first line containing `text` in the files of library/Package/."""
+    folder = Path(__file__).resolve().parents[2] / "library" / package
+    for path in sorted(folder.glob("*.mph")):
+        for number, line in enumerate(path.read_text().splitlines(), start=1):
+            if text in line:
+                return f"{path.name}:{number}:{len(line) - len(line.lstrip()) + 1}"
+    raise AssertionError(f"{text!r} not in {folder}")
 
 
 SWITCHING = [
@@ -23,7 +24,7 @@ SWITCHING = [
      _line_of("Electrical", "i = if v/Vt > Maxexp")),
     ("TranslationalTests.mph", "TranslationalTests.GapImpact", "gap.s_rel < gap.s_rel0",
      _line_of("Translational", "f = if s_rel < s_rel0")),
-    ("HydraulicTests.mph", "HydraulicTests.CheckValveOneWay", "valve.p_crack < valve.dp", "Hydraulic.mph:"),
+    ("HydraulicTests.mph", "HydraulicTests.CheckValveOneWay", "valve.p_crack < valve.dp", "CheckValve.mph:"),
     # the Limiter's input is substituted by the sine that drives it: only its source line is fixed
     ("BlocksTests.mph", "BlocksTests.MathBlocks", "", _line_of("Blocks", "y = if u > uMax then uMax")),
 ]

@@ -41,7 +41,7 @@ def test_diode_rectifier_matches_an_independent_solve(solver, rectifier_referenc
     np.testing.assert_allclose(v, rectifier_reference.sol(t)[0], atol=2e-5)
     # the diode's law switches branches twice per period, each a located state event
     assert result.stats["state_events"] == 20
-    assert all("Electrical.mph:68:5" in d for _, d in result.events)
+    assert all("Diode.mph:10:3" in d for _, d in result.events)
     # ... at the instants where the reference's diode voltage crosses Maxexp*Vt
     np.testing.assert_allclose(event_times(result), _branch_switches(rectifier_reference), atol=1e-6)
 

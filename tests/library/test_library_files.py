@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,7 @@ import pytest
 from library_support import MODELS, ROOT, SKIP_REASON, TEST_MODELS, pipeline_available
 from mphlang.lang import ast
 from mphlang.lang.parser import parse_file
+from mphlang.library import folder_entries
 
 LIBRARY = ROOT / "library"
 PACKAGES = ("Modelica", "Electrical", "Translational", "Rotational", "Electromechanical", "Hydraulic",
@@ -99,13 +101,19 @@ def _element_names(cls: ast.ClassDef, siblings: dict[str, ast.ClassDef]) -> set[
     return names
 
 
-def _library(name: str) -> ast.ClassDef:
-    (package,) = _module(LIBRARY / f"{name}.mph").classes
-    return package
+def _library(name: str, folder: Path = LIBRARY) -> ast.ClassDef:
+    """The package stored in `folder/name/` as one ClassDef: package.mph's elements, then its files'."""
+    path = folder / name
+    if not path.is_dir():
+        (cls,) = _module(folder / f"{name}.mph").classes
+        return cls
+    (package,) = _module(path / "package.mph").classes
+    stored = tuple(_library(entry, path) for entry in folder_entries(path))
+    return replace(package, body=replace(package.body, elements=package.body.elements + stored))
 
 
 def _all_mph_files() -> list[Path]:
-    return sorted([*LIBRARY.glob("*.mph"), *MODELS.rglob("*.mph"), *TEST_MODELS.glob("*.mph")])
+    return sorted([*LIBRARY.rglob("*.mph"), *MODELS.rglob("*.mph"), *TEST_MODELS.glob("*.mph")])
 
 
 @pytest.mark.parametrize("path", _all_mph_files(), ids=lambda p: p.relative_to(ROOT).as_posix())
@@ -114,9 +122,27 @@ def test_every_file_parses(path):
 
 
 @pytest.mark.parametrize("name", PACKAGES)
-def test_each_package_lives_in_its_own_file(name):
+def test_each_package_lives_in_its_own_folder(name):
     package = _library(name)
     assert package.name == name and package.restriction == "package" and package.description
+    assert (LIBRARY / name / "package.mph").is_file() and (LIBRARY / name / "package.order").is_file()
+
+
+def test_every_library_file_holds_one_class_within_its_folders_package():
+    """MLS §13.4: `P/X.mph` defines class X `within P;`, `P/X/package.mph` defines package X."""
+    for path in sorted(LIBRARY.rglob("*.mph")):
+        module = _module(path)
+        folder = path.parent.relative_to(LIBRARY).parts
+        name = path.parent.name if path.stem == "package" else path.stem
+        within = folder[:-1] if path.stem == "package" else folder
+        assert [c.name for c in module.classes] == [name], path
+        assert (module.within.dotted if module.within else "") == ".".join(within), path
+
+
+def test_package_order_lists_every_class_of_its_folder_once():
+    for order in sorted(LIBRARY.rglob("package.order")):
+        listed = order.read_text().split()
+        assert sorted(listed) == sorted(set(listed)) == sorted(folder_entries(order.parent)), order
 
 
 @pytest.mark.parametrize("package_name", sorted(SPEC_COMPONENTS))
@@ -187,10 +213,9 @@ def test_example_models_have_experiment_and_comment():
     ("Electromechanical.EMF", ("Transformation coefficient", "N.m/A")),
 ])
 def test_flatten_shows_descriptions_and_units(component, texts):
-    package = component.split(".")[0]
     script = Path(sys.executable).with_name("mph")
     command = [str(script)] if script.is_file() else [sys.executable, "-m", "mphlang.cli"]
-    completed = subprocess.run([*command, "flatten", str(LIBRARY / f"{package}.mph"), "-m", component],
+    completed = subprocess.run([*command, "flatten", "-m", component],
                                capture_output=True, text=True, timeout=300)
     assert completed.returncode == 0, completed.stderr
     for text in texts:

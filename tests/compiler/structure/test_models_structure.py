@@ -123,7 +123,7 @@ def test_check_json_of_the_capacitor_loop(capsys, tmp_path, monkeypatch):
     assert sorted((d["equation"], d["times"]) for d in report["differentiated"]) == [
         ("c1.v = -c1.n.v + c1.p.v", 1), ("c2.v = -c2.n.v + c2.p.v", 1),
         ("source.v = -source.n.v + source.p.v", 1)]
-    assert all(d["location"].endswith("Electrical.mph:19:5") for d in report["differentiated"])
+    assert all(d["location"].endswith("OnePort.mph:8:3") for d in report["differentiated"])
     assert {"der(c1.v)", "der(c2.v)"} <= set(report["dummy_derivatives"])
     assert report["blt"]["blocks"] == len(report["algebraics"]) and report["blt"]["torn"] == []
     assert report["init"]["fixed"] == [] and "c1.v" in report["init"]["guessed"]
