@@ -16,12 +16,12 @@ from functools import cached_property
 from pathlib import Path
 
 from . import cache
-from .compiler.codegen import CompiledModel, generate, load_source, reselector
-from .compiler.flatten import flatten
-from .compiler.structure.analyze import analyze
-from .lang.parser import parse_file
+from .compiler.compiled import CompiledModel, load_source
 from .library import library_roots, package_file
 from .runtime.simulate import simulate as run_simulation
+
+# The compiler's stages (parser, flatten, analyze, codegen) are imported where they are
+# first needed: a model found in the cache runs without loading symengine, sympy or lark.
 
 
 class ModelUsageError(ValueError):
@@ -63,11 +63,15 @@ class Model:
         """The parsed file (`lang.ast.Module`), None when the model is named by `-m` alone."""
         if self.source_file is None:
             return None
+        from .lang.parser import parse_file
+
         return self._timed("parse", parse_file, str(self.source_file))
 
     @cached_property
     def flat(self):
         """The flat model (`compiler.flat.FlatModel`); `print(model.flat)` shows it."""
+        from .compiler.flatten import flatten
+
         modules = [self.module] if self.module is not None else []
         return self._timed("flatten", lambda: flatten(modules, self.model_name, libs=self._lib_dirs()))
 
@@ -77,6 +81,8 @@ class Model:
     @cached_property
     def structured(self):
         """The index-1 system with its structural analysis (`StructuredDAE`)."""
+        from .compiler.structure.analyze import analyze
+
         return self._timed("structure", analyze, self.flat)
 
     @cached_property
@@ -87,9 +93,9 @@ class Model:
         if source is not None:
             namespace = self._timed("load", cache.load_namespace, key, source) or \
                 self._timed("load", load_source, source, self.display_name)
-            system = namespace["make_system"](source)
-            system.reselect = reselector(lambda: self.structured)
-            return CompiledModel(source, system, None)
+            return CompiledModel(source, namespace["make_system"](source), None)
+        from .compiler.codegen import generate
+
         compiled = self._timed("codegen", generate, self.structured)
         cache.store(key, compiled.source, self.flat.sources)
         return compiled
@@ -197,21 +203,21 @@ class Model:
 
 
 def _reporting(system, progress):
-    """`system` whose residual first calls `progress(t)`; systems from state reselection too."""
+    """`system` whose residual first calls `progress(t)` (with state sets: the generated residual,
+    so every choice of the runtime reports)."""
     from dataclasses import replace
 
-    residual, reselect = system.residual, system.reselect
+    from .runtime.stateselect import realise
 
-    def residual_reporting(t, y, yp, p, u):
-        progress(t)
-        return residual(t, y, yp, p, u)
+    def reporting(residual):
+        def residual_reporting(t, y, yp, p, u):
+            progress(t)
+            return residual(t, y, yp, p, u)
+        return residual_reporting
 
-    def reselect_reporting(values):
-        new = reselect(values)
-        return None if new is None else _reporting(new, progress)
-
-    return replace(system, residual=residual_reporting,
-                   reselect=None if reselect is None else reselect_reporting)
+    if system.core is not None:
+        return realise(system, system.selection, replace(system.core, residual=reporting(system.core.residual)))
+    return replace(system, residual=reporting(system.residual))
 
 
 def _source_file(path: Path | None) -> Path | None:

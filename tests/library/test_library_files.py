@@ -9,8 +9,6 @@ lands) checks that `mph flatten` shows the description strings and units.
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -212,11 +210,8 @@ def test_example_models_have_experiment_and_comment():
     ("Planar.Body", ("Mass of the body", "kg")),
     ("Electromechanical.EMF", ("Transformation coefficient", "N.m/A")),
 ])
-def test_flatten_shows_descriptions_and_units(component, texts):
-    script = Path(sys.executable).with_name("mph")
-    command = [str(script)] if script.is_file() else [sys.executable, "-m", "mphlang.cli"]
-    completed = subprocess.run([*command, "flatten", "-m", component],
-                               capture_output=True, text=True, timeout=300)
+def test_flatten_shows_descriptions_and_units(mph, component, texts):
+    completed = mph("flatten", "-m", component)  # a full name: no file needed
     assert completed.returncode == 0, completed.stderr
     for text in texts:
         assert text in completed.stdout
