@@ -44,6 +44,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI027 | a connector component declared `parameter` or `constant` (MLS §9.3) |
 | EI028 | `time` used in a connector or record (MLS §3.6.7) |
 | EI029 | one element modified twice in a modification (MLS §7.2.4) |
+| EI030 | a component of the class of an enclosing instance (an infinite model) |
 | EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |
@@ -57,6 +58,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF020 | a connector class with unequal numbers of flow and potential variables (MLS §9.3.1) |
 | EF021 | a `connect` argument nested deeper than `m.c` (MLS §9.1) |
 | EF022 | a causal, constant or parameter variable connected to one that is not (MLS §9.3) |
+| EF023 | a constant bound to a non-constant, or a parameter to a non-parameter expression (MLS §3.8) |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
 | EF103 | an index out of range |
@@ -160,6 +162,7 @@ class Flattener:
         self.equations += result.equations
         self.asserts += result.asserts
         self._check_inputs(result.unsourced_inputs)
+        self._check_binding_variability()
         self._mark_when_targets()
         self.errors = self.builder.errors + self.errors
         if self.errors:
@@ -592,6 +595,26 @@ class Flattener:
 
     # ------------------------------------------------------------ checks and extras
 
+    def _check_binding_variability(self) -> None:
+        """EF023 (MLS §3.8): a constant's binding uses only constants, a parameter's only parameters and constants.
+
+        Function calls are covered too: a call is a parameter expression only when its arguments are.
+        """
+        allowed = {Variability.CONSTANT: (Variability.CONSTANT,),
+                   Variability.PARAMETER: (Variability.CONSTANT, Variability.PARAMETER)}
+        for variable in self.variables.values():
+            if variable.binding is None or variable.variability not in allowed:
+                continue
+            for symbol in sorted(_binding_symbols(variable.binding), key=lambda s: s.name):
+                used = self.variables.get(symbol.name)
+                kind = used.variability.value if used is not None else "time" if symbol.name == "time" else None
+                if kind is not None and (used is None or used.variability not in allowed[variable.variability]):
+                    what = "`time`" if used is None else f"`{used.name}`, a {kind} variable"
+                    self.error("EF023", f"the {variable.variability.value} `{variable.name}` is bound to an "
+                               f"expression of {what} (MLS §3.8)", variable.span,
+                               *((Note(f"`{used.name}` is declared here", used.span),) if used else ()))
+                    break
+
     def _check_inputs(self, candidates: list[Instance]) -> None:
         """EF004: an input of a component fed by no connection, binding or equation of an ancestor."""
         if not candidates:
@@ -775,6 +798,13 @@ def _component_of(leaf: Instance, tree: InstanceTree) -> str:
 def _plain_input(node: Instance) -> bool:
     """An `input` variable (not a connector) declared in a component: part of its interface."""
     return node.causality == "input" and not node.in_connector
+
+
+def _binding_symbols(binding) -> set:
+    """The symbols of a binding (a symengine expression, or an array of them)."""
+    if isinstance(binding, np.ndarray):
+        return {s for item in binding.flat for s in symbolic.free_symbols(item)}
+    return symbolic.free_symbols(binding)
 
 
 def _is_ancestor(ancestor: str, path: str) -> bool:
