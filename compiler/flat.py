@@ -198,6 +198,10 @@ class FlatModel:
     span: Span | None = None
     sources: Sources = field(default_factory=Sources, compare=False, repr=False)
     """The files the model was read from (for the cache of generated code)."""
+    structural: dict[str, str] = field(default_factory=dict)
+    """Parameters whose values were used while flattening (array sizes, `for` ranges, `if`
+    conditions, the experiment annotation): name -> what needed the value. Their values are
+    built into the model, so a new value needs a new compile."""
 
     def unknowns(self) -> list[FlatVariable]:
         """Continuous and discrete variables that are not top-level inputs."""

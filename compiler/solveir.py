@@ -8,8 +8,10 @@ back end prints, and nothing a back end must decide. It holds
   bindings), discrete variables, held relations (the relation memory) and
   external inputs;
 - the residual rows F(t, y, y', p, u) = 0 and their exact sparse Jacobians
-  dF/dy, dF/dy' (symbolic derivatives, fixed patterns), the same for the
-  initialization's extra equations and for the homotopy start system;
+  dF/dy, dF/dy' and dF/dp (symbolic derivatives, fixed patterns; dF/dp for
+  forward sensitivities), the same for the initialization's extra equations
+  and (dF/dy, dF/dy') for the homotopy start system; the structural
+  parameters, whose values the model was built with;
 - ordered blocks along the BLT: explicit assignments (the algebraic
   unknowns solved in closed form, computed as outputs), linear blocks,
   torn nonlinear blocks (tearing unknowns, residual equations, inner causal
@@ -116,6 +118,19 @@ class Jacobian:
     yp_rows: tuple
     yp_cols: tuple
     yp_values: tuple
+
+
+@dataclass(frozen=True)
+class ParameterJacobian:
+    """Exact sparse derivatives of some rows by the parameters: values[k] is d row[rows[k]] / d
+    parameters[cols[k]] (discrete variables, which change only at events, have no column).
+
+    The forward sensitivity equations F_y s + F_y' s' + F_p = 0 (`runtime.analysis.sensitivity`)
+    read them."""
+
+    rows: tuple
+    cols: tuple
+    values: tuple
 
 
 @dataclass(frozen=True)
@@ -281,6 +296,13 @@ class SolveIR:
     asserts: tuple
     consistent_linear: bool
     """F is linear in (y' of the states, algebraic y) with a matrix of parameters only."""
+    parameter_jacobian: ParameterJacobian | None = None
+    """dF/dp of `equations`."""
+    init_parameter_jacobian: ParameterJacobian | None = None
+    """d/dp of the initialization's `equations` (None without them)."""
+    structural: tuple = ()
+    """(name, what needed its value) of the parameters built into the model while flattening (array
+    sizes, `if` conditions, ...): a new value of one needs a new compile."""
     schema_version: int = SCHEMA_VERSION
 
     def to_json(self) -> str:
@@ -339,6 +361,9 @@ def build_reduced(reduced: StructuredDAE, structured: StructuredDAE) -> SolveIR:
         whens=tuple(_branch(b, reduced, {v.name for v in params + discrete}) for b in events.branches),
         asserts=tuple(_asserts(reduced)),
         consistent_linear=_constant_in_solved(residuals, {i for _, i in layout.derivative_index.items()}, known),
+        parameter_jacobian=parameter_jacobian([eq.residual for eq in equations], params),
+        init_parameter_jacobian=parameter_jacobian(init_rows, params) if init_rows else None,
+        structural=tuple(sorted(reduced.flat.structural.items())),
     )
 
 
@@ -422,6 +447,20 @@ def jacobian(residuals, columns, derivatives: dict | None = None) -> Jacobian:
             values.append(value)
     (ry, cy, vy), (rp, cp, vp) = entries["y"], entries["yp"]
     return Jacobian(tuple(ry), tuple(cy), tuple(vy), tuple(rp), tuple(cp), tuple(vp))
+
+
+def parameter_jacobian(residuals, params) -> ParameterJacobian:
+    """dF/dp of `residuals` by the (non-discrete) parameters `params`, entries by row, then by name."""
+    columns = {symbolic.var(v.name): k for k, v in enumerate(params) if v.variability != Variability.DISCRETE}
+    rows, cols, values = [], [], []
+    for i, residual in enumerate(residuals):
+        incident = sorted((s for s in residual.free_symbols if s in columns), key=lambda s: s.name)
+        for symbol, value in zip(incident, symbolic.partials(residual, incident)):
+            if value != 0:
+                rows.append(i)
+                cols.append(columns[symbol])
+                values.append(value)
+    return ParameterJacobian(tuple(rows), tuple(cols), tuple(values))
 
 
 def _unknowns(reduced, defaults) -> tuple:
@@ -626,10 +665,11 @@ _EXPRESSIONS = {"Unknown": {"start"}, "Parameter": {"binding"}, "HeldRelation": 
                 "Indicator": {"expression"}, "TimeEvent": {"instant", "interval"}, "Action": {"value"},
                 "WhenBranch": {"condition"}, "Output": {"value"}}
 """Per IR class: its fields that hold one expression (or None)."""
-_EXPRESSION_TUPLES = {"y_values", "yp_values"}
+_EXPRESSION_TUPLES = {"y_values", "yp_values", "values"}
 _CLASSES = {cls.__name__: cls for cls in (SolveIR, Unknown, Parameter, Discrete, HeldRelation, Input, Equation,
-                                          Jacobian, Block, Assignment, StateSetIR, Assert, Initialization,
-                                          Homotopy, Indicator, TimeEvent, Action, WhenBranch, Output)}
+                                          Jacobian, ParameterJacobian, Block, Assignment, StateSetIR, Assert,
+                                          Initialization, Homotopy, Indicator, TimeEvent, Action, WhenBranch,
+                                          Output)}
 _TYPE_NAMES = {cls: name for name, cls in _CLASSES.items()}
 
 
@@ -697,6 +737,8 @@ def _pretty(ir: SolveIR) -> str:
              f"p: {len(ir.parameters)} parameters, {len(ir.discrete)} discrete, {len(ir.relations)} held relations; "
              f"u: {len(ir.inputs)} inputs",
              f"F: {len(ir.equations)} rows, {len(ir.jacobian.y_rows)} + {len(ir.jacobian.yp_rows)} Jacobian entries",
+             f"dF/dp: {len(ir.parameter_jacobian.rows) if ir.parameter_jacobian else 0} entries; structural "
+             f"parameters: {', '.join(name for name, _ in ir.structural) or 'none'}",
              f"assignments (closed form): {len(ir.assignments)}",
              f"blocks: {len(ir.blocks)}"]
     for number, block in enumerate(ir.blocks):
