@@ -21,6 +21,10 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EN001 | unknown name (with closest-name suggestions) |
 | EN002 | unknown function, or a call of something that is not a function |
 | EN003 | a class used as a value, or a package element that is not a constant |
+| EN004 | a library file that does not define exactly the class its name promises (MLS §13.4) |
+| EN005 | a library file whose `within` does not name the package of its folder (MLS §13.4) |
+| EN006 | a protected element used from outside its class (MLS §4.1) |
+| EN007 | a lookup the rules forbid: through a partial or non-package class, an import conflict or an import from a non-package (MLS §5.3.2, §13.2.1) |
 | EI001 | `extends` cycle (the chain is shown), or a cycle of short classes |
 | EI002 | modification of a `final` element |
 | EI003 | a non-parameter where a value must be known while flattening (sizes, `for` ranges, `if` on parameters, subscripts) |
@@ -35,7 +39,18 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI012 | an array, range or model with more elements than the limit |
 | EI013 | a parameter or constant bound to an expression of `time` or of variables |
 | EI014 | a function call whose inlined value is nested deeper or is larger than the limits (`lang/limits.py`) |
-| EF001 | no model, or several candidate models and no `-m` |
+| EI020 | an element named `Real`, `Integer`, `Boolean` or `String` (MLS §4.8) |
+| EI021 | a rule of connectors, records, packages or blocks broken (MLS §4.6) |
+| EI022 | a base class of a kind the class may not extend (MLS §7.1.3) |
+| EI023 | a predefined-type, array or prefixed base combined with other elements (MLS §4.5.2) |
+| EI024 | a double declaration, or a component named as its type (MLS §4.2, §7.3) |
+| EI025 | an instance of a partial class, or a partial model simulated (MLS §4.4.2) |
+| EI026 | a type prefix not allowed on the component (MLS §4.4.2.2) |
+| EI027 | a connector component declared `parameter` or `constant` (MLS §9.3) |
+| EI028 | `time` used in a connector or record (MLS §3.6.7) |
+| EI029 | one element modified twice in a modification (MLS §7.2.4) |
+| EI030 | a component of the class of an enclosing instance (an infinite model) |
+| EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |
 | EF004 | an input of a component without a source |
@@ -46,6 +61,10 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF009 | the model is not balanced (equations against unknowns) |
 | EF010 | a component breaking the local balance rule (reported with EF009) |
 | EF011 | an experiment setting that cannot be simulated (StopTime before StartTime, Interval <= 0, too many output points) |
+| EF020 | a connector class with unequal numbers of flow and potential variables (MLS §9.3.1) |
+| EF021 | a `connect` argument nested deeper than `m.c` (MLS §9.1) |
+| EF022 | a causal, constant or parameter variable connected to one that is not (MLS §9.3) |
+| EF023 | a constant bound to a non-constant, or a parameter to a non-parameter expression (MLS §3.8) |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
 | EF103 | an index out of range |
@@ -58,6 +77,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 
 from __future__ import annotations
 
+from dataclasses import replace
 
 import numpy as np
 import symengine as se
@@ -66,11 +86,11 @@ from ..lang import ast
 from ..lang.memory import gc_paused
 from ..lang.diagnostics import CompileError, Diagnostic, Note, printable
 from ..lang.source import Span
-from . import arrays, astutil, experiment, symbolic
+from . import arrays, astutil, experiment, restrictions, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import (
-    FlatAssert, FlatDelay, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability,
+    FlatAssert, FlatDelay, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Sources, Variability,
 )
 from .algorithms import flatten_algorithm
 from .funcbody import FunctionTable
@@ -78,7 +98,8 @@ from .functions import call_function, call_outputs
 from .instantiate import (
     ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate, pick_element,
 )
-from .lookup import ClassRef, ClassWorld, closest, extends_cycle
+from .lookup import ClassRef, ClassWorld, closest
+from .selection import choose_model
 
 
 def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | None = None,
@@ -95,46 +116,15 @@ def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | 
         world = ClassWorld(modules, libs)
         cls = choose_model(modules, world, model_name)
         tree = instantiate(cls, world, raise_errors=False, modifiers=modifiers)
+        tree.builder.errors += restrictions.connector_problems(tree)
         flat = Flattener(tree, world).run()
+        flat = replace(flat, sources=Sources(dict(world.files), dict(world.top_files),
+                                             tuple(str(r) for r in world.roots)))
         if check_balance:
             from .balance import check_balance as check
 
             check(flat, tree)
     return flat
-
-
-def choose_model(modules: list[ast.Module], world: ClassWorld, model_name: str | None) -> ClassRef:
-    """The class to flatten: `model_name`, else the only non-partial model in the files (EF001)."""
-    if model_name:
-        return world.resolve_class(tuple(model_name.split(".")), None)
-    candidates: list[ClassRef] = []
-    for module in modules:
-        for cdef in module.classes:
-            _collect_models(world.top[cdef.name] if cdef.name in world.top else None, world, candidates)
-    if len(candidates) == 1:
-        return candidates[0]
-    cycle = next((d for d in (extends_cycle(c, world) for c in candidates) if d is not None), None)
-    if cycle is not None:  # a broken class makes the choice moot: report it whichever model was meant
-        raise CompileError([cycle])
-    names = ", ".join(f"`{c.full_name}`" for c in candidates[:10]) or "none"
-    if len(candidates) > 10:
-        names += f" and {len(candidates) - 10} more"
-    span = modules[0].span if modules else None
-    raise CompileError([Diagnostic(
-        "EF001", "cannot choose the model to flatten: " +
-        ("no non-partial model in the file" if not candidates else f"several candidates: {names}"),
-        span, (Note("pick one with -m NAME"),) if candidates else ())])
-
-
-def _collect_models(cls: ClassRef | None, world: ClassWorld, out: list[ClassRef]) -> None:
-    if cls is None or cls.cdef is None:
-        return
-    if cls.cdef.restriction == "model" and not cls.cdef.partial:
-        out.append(cls)
-    elif cls.cdef.restriction == "package":
-        for element in cls.elements():
-            if isinstance(element, ast.ClassDef):
-                _collect_models(world.nested(cls, element), world, out)
 
 
 class Scope:
@@ -189,7 +179,9 @@ class Flattener:
         result = resolve_connections(self.connects, self.interfaces)
         self.errors += result.errors
         self.equations += result.equations
+        self.asserts += result.asserts
         self._check_inputs(result.unsourced_inputs)
+        self._check_binding_variability()
         self._mark_when_targets()
         self._check_parameter_bindings()
         settings = self._experiment(root.cls)
@@ -615,8 +607,20 @@ class Flattener:
                 raise StructuralError("EF006", f"`{ref.dotted}` is not a connector", ref.span)
             first = self.tree.nodes.get(_join(scope.path, ref.parts[0].name))
             outside = first is not None and first.in_connector
+            if not outside and not self._connector_of_component(item, scope.path):
+                raise StructuralError("EF021", f"`{ref.dotted}` must be a connector of this class or of one of "
+                                      "its components (`c` or `m.c`, MLS §9.1), not one nested deeper",
+                                      ref.span)
             result.append((item, not outside))
         return result
+
+    def _connector_of_component(self, item: Instance, scope: str) -> bool:
+        """Whether the outermost connector holding `item` belongs to a component directly inside `scope`."""
+        outer = item
+        while outer.parent is not None and self.tree.nodes[outer.parent].in_connector:
+            outer = self.tree.nodes[outer.parent]
+        owner = self.tree.nodes.get(outer.parent) if outer.parent is not None else None
+        return owner is not None and owner.parent == scope
 
     def _when(self, eq: ast.WhenEquation, scope: Scope) -> None:
         from .flat import WhenAction
@@ -759,6 +763,26 @@ class Flattener:
         return None
 
     # ------------------------------------------------------------ checks and extras
+
+    def _check_binding_variability(self) -> None:
+        """EF023 (MLS §3.8): a constant's binding uses only constants, a parameter's only parameters and constants.
+
+        Function calls are covered too: a call is a parameter expression only when its arguments are.
+        """
+        allowed = {Variability.CONSTANT: (Variability.CONSTANT,),
+                   Variability.PARAMETER: (Variability.CONSTANT, Variability.PARAMETER)}
+        for variable in self.variables.values():
+            if variable.binding is None or variable.variability not in allowed:
+                continue
+            for symbol in sorted(_binding_symbols(variable.binding), key=lambda s: s.name):
+                used = self.variables.get(symbol.name)
+                kind = used.variability.value if used is not None else "time" if symbol.name == "time" else None
+                if kind is not None and (used is None or used.variability not in allowed[variable.variability]):
+                    what = "`time`" if used is None else f"`{used.name}`, a {kind} variable"
+                    self.error("EF023", f"the {variable.variability.value} `{variable.name}` is bound to an "
+                               f"expression of {what} (MLS §3.8)", variable.span,
+                               *((Note(f"`{used.name}` is declared here", used.span),) if used else ()))
+                    break
 
     def _check_inputs(self, candidates: list[Instance]) -> None:
         """EF004: an input of a component fed by no connection, binding or equation of an ancestor."""
@@ -963,6 +987,13 @@ def _component_of(leaf: Instance, tree: InstanceTree) -> str:
 def _plain_input(node: Instance) -> bool:
     """An `input` variable (not a connector) declared in a component: part of its interface."""
     return node.causality == "input" and not node.in_connector
+
+
+def _binding_symbols(binding) -> set:
+    """The symbols of a binding (a symengine expression, or an array of them)."""
+    if isinstance(binding, np.ndarray):
+        return {s for item in binding.flat for s in symbolic.free_symbols(item)}
+    return symbolic.free_symbols(binding)
 
 
 def _is_ancestor(ancestor: str, path: str) -> bool:
