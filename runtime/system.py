@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-import scipy.linalg
 import scipy.sparse as sp
 
 ResidualFn = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -72,31 +71,40 @@ class EventIndicator:
 
 RANK_RTOL = 1e-9
 """A pivot below RANK_RTOL * max(1, |H|) counts as zero in `choose_dummies`."""
+PREFERENCE_RATIO = 0.1
+"""`choose_dummies` keeps to the stateSelect classes while their best pivot is this fraction of the best overall."""
 
 
 def choose_dummies(H: np.ndarray, classes: list[list[int]], m: int) -> list[int]:
     """Columns of H (m x n) to make dummy derivatives: the rule of a state set's choice.
 
     Mattsson & Soederlind (1993), sec. 3, step 2: choose m columns of H = dG/dz
-    that form a nonsingular submatrix. Columns come in `classes` (stateSelect
-    tiers, derivative order, priority: the earlier class is made dummy first);
-    within a class, QR with column pivoting on the part of H not yet spanned
-    picks the best conditioned columns (Golub & Van Loan, 5.4.1). The compiler
-    makes the initial choice with it and the runtime switches with it, so both
-    agree. Fewer than m columns are returned when H is numerically rank deficient.
+    that form a nonsingular submatrix. Columns are taken one at a time, each the
+    column with the largest part not yet spanned by the chosen ones (QR with
+    column pivoting, Golub & Van Loan, 5.4.1). Columns come in `classes`
+    (stateSelect tiers, derivative order, priority: the earlier class is made
+    dummy first); a column of a later class is taken only when no earlier class
+    has one of at least PREFERENCE_RATIO times the best remaining part: a
+    stateSelect is a preference, not a licence for a near-singular choice (the
+    rocker angle of a four-bar at its extreme position cannot stay the state).
+    The compiler makes the initial choice with it and the runtime switches with
+    it, so both agree. Fewer than m columns are returned when H is numerically
+    rank deficient.
     """
     tol = RANK_RTOL * max(1.0, float(np.abs(H).max(initial=0.0)))
+    remaining = [list(cls) for cls in classes]
+    residual = np.array(H, float)
     chosen: list[int] = []
-    basis = np.zeros((H.shape[0], 0))
-    for cls in classes:
-        if len(chosen) == m:
+    while len(chosen) < m:
+        norms = [np.linalg.norm(residual[:, cls], axis=0) if cls else np.zeros(0) for cls in remaining]
+        best = max((float(v.max()) for v in norms if v.size), default=0.0)
+        if best <= tol:
             break
-        residual = H[:, cls] - basis @ (basis.T @ H[:, cls])
-        _, r, piv = scipy.linalg.qr(residual, pivoting=True, mode="economic")
-        diag = np.abs(np.diag(r)) if r.size else np.zeros(0)
-        take = int(np.count_nonzero(diag > tol))
-        chosen += [cls[p] for p in piv[:min(take, m - len(chosen))]]
-        basis = scipy.linalg.orth(H[:, chosen], rcond=RANK_RTOL)
+        k = next(k for k, v in enumerate(norms) if v.size and v.max() >= PREFERENCE_RATIO * best)
+        column = remaining[k].pop(int(np.argmax(norms[k])))
+        chosen.append(column)
+        q = residual[:, column] / np.linalg.norm(residual[:, column])
+        residual -= np.outer(q, q @ residual)  # project out the chosen direction (modified Gram-Schmidt)
     return chosen
 
 

@@ -153,7 +153,7 @@ def eliminate_aliases(flat: FlatModel) -> AliasResult:
     constants = known  # `time` among them is fine: time_derivative never treats it as constant
     substitution = substitution_map(aliases, constants)
     equations = tuple(_substitute(eq, substitution) for eq in kept)
-    variables = _move_attributes(flat.variables, aliases)
+    variables = _share_select(_move_attributes(flat.variables, aliases), _offset_pairs(equations, unknown, known))
     implicit = tuple((eq, min(differentiated[m] for m in members)) for eq, members in absorbed
                      if all(m in differentiated for m in members))
     return AliasResult(aliases, equations, variables, implicit, substitution)
@@ -287,6 +287,58 @@ def _move_attributes(variables: dict[str, FlatVariable], aliases: dict[str, Alia
             continue
         result[alias.target] = _replace(target, start=alias.sign * source.start,
                                         fixed=source.fixed if source.fixed is not None else target.fixed)
+    return result
+
+
+def _offset_pairs(equations, unknown: set, known: set) -> list[tuple[str, str]]:
+    """Pairs (a, b) of unknowns tied by `a = +-b + k` with k known and not zero: a joint angle
+    and the body angle it equals up to a fixed frame's angle. Not eliminated (k would follow a
+    every time it is read), but one quantity for state selection (`_share_select`)."""
+    pairs = []
+    for eq in equations:
+        if len(eq.residual.free_symbols & unknown) != 2:
+            continue
+        residual = se.expand(eq.residual)  # `a - (k + b)` as written by a connection of frames
+        terms = residual.args if api.kind(residual) == api.ADD else ()
+        unit = [_unit_term(term, unknown) for term in terms]
+        named = [symbol for _, symbol in unit if symbol is not None]
+        rest = [term for term, (_, symbol) in zip(terms, unit) if symbol is None]
+        if len(named) == 2 and rest and all(term.free_symbols <= known for term in rest):
+            pairs.append((named[0].name, named[1].name))
+    rates = _rates(equations, unknown)
+    return pairs + [(rates[a], rates[b]) for a, b in pairs if a in rates and b in rates]
+
+
+def _rates(equations, unknown: set) -> dict[str, str]:
+    """x -> w for the equations `w = der(x)` (a joint's `w = der(phi)`): the rates of offset pairs
+    are one quantity too."""
+    rates = {}
+    for eq in equations:
+        terms = eq.residual.args if api.kind(eq.residual) == api.ADD else ()
+        if len(terms) != 2:
+            continue
+        unit = [_unit_term(term, unknown | {x for x in term.free_symbols if symbolic.is_der(x)}) for term in terms]
+        symbols = [symbol for _, symbol in unit]
+        if None in symbols or unit[0][0] != -unit[1][0]:
+            continue
+        plain = [x for x in symbols if not symbolic.is_der(x)]
+        derivative = [x for x in symbols if symbolic.is_der(x)]
+        if len(plain) == 1 and len(derivative) == 1:
+            name, order = symbolic.underlying(derivative[0])
+            if order == 1:
+                rates[name] = plain[0].name
+    return rates
+
+
+def _share_select(variables: dict[str, FlatVariable], pairs) -> dict[str, FlatVariable]:
+    """Both members of each offset pair get the stronger stateSelect of the two (a joint angle
+    declared `prefer` lifts the `avoid` of the body angle that the index reduction keeps)."""
+    result = dict(variables)
+    for a, b in pairs:
+        strongest = max(result[a].state_select, result[b].state_select, key=_select_rank)
+        for name in (a, b):
+            if result[name].state_select != strongest:
+                result[name] = _replace(result[name], state_select=strongest)
     return result
 
 

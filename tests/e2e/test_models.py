@@ -54,6 +54,9 @@ HORIZONS: dict[str, float] = {
     # (0.87 s), so 1 s passes through every configuration of both loops; the closures are
     # checked pointwise. Shared with tests/library/test_planar.py.
     "mechanical/DoubleFourBar.mph": 1.0,
+    # The first rocker extreme (where the preferred rocker angle must be given up) is at 0.2 s;
+    # 1.2 s covers a full crank turn after it.
+    "mechanical/FourBarRockerStates.mph": 1.2,
 }
 """Stop times shorter than the experiment annotation's, where the check loses nothing."""
 
@@ -174,6 +177,13 @@ def check_four_bar(r):
     # The coupler-rocker joint C stays on the closed-form solution of the loop equations.
     _check_first_loop(r)
     assert r["jointA.phi"][-1] - r["jointA.phi"][0] > 2 * np.pi
+
+
+def check_four_bar_rocker_states(r):
+    # The same linkage with the rocker angle preferred: the loop stays closed through the
+    # switch away from it at the rocker's extreme position.
+    check_four_bar(r)
+    assert r.stats["state_switches"] >= 1
 
 
 def check_double_four_bar(r):
@@ -305,6 +315,7 @@ CHECKS = {
     "mechanical/CartesianPendulum.mph": check_cartesian_pendulum,
     "mechanical/PlanarPendulum.mph": check_planar_pendulum,
     "mechanical/FourBar.mph": check_four_bar,
+    "mechanical/FourBarRockerStates.mph": check_four_bar_rocker_states,
     "mechanical/DoubleFourBar.mph": check_double_four_bar,
     "mechanical/SliderCrank.mph": check_slider_crank,
     "electromechanical/DCMotorPI.mph": check_dc_motor,

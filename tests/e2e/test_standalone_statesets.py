@@ -19,7 +19,8 @@ import numpy as np
 import mphlang
 from mphlang.standalone import write_standalone
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "mechanical" / "CartesianPendulum.mph"
+MODELS = Path(__file__).resolve().parents[2] / "models" / "mechanical"
+MODEL = MODELS / "CartesianPendulum.mph"
 
 DRIVER = '''\
 import json, sys
@@ -30,7 +31,7 @@ import model
 from mphlang_runtime.simulate import simulate
 system = model.make_system()
 result = simulate(system, 0.0, float(sys.argv[2]), rtol=1e-6, atol=1e-8, points=201)
-names = ("x", "y", "vx", "vy")
+names = sys.argv[3].split(",")
 print(json.dumps({"status": result.status, "message": result.message, "stats": result.stats,
                   "values": {n: list(map(float, result[n])) for n in names if n in result.names},
                   "names": list(result.names)}))
@@ -39,12 +40,7 @@ print(json.dumps({"status": result.status, "message": result.message, "stats": r
 
 def test_standalone_pendulum_switches_states_without_the_compiler(tmp_path):
     folder = write_standalone(mphlang.load(MODEL), tmp_path / "build")
-    (tmp_path / "driver.py").write_text(DRIVER)
-    done = subprocess.run([sys.executable, str(tmp_path / "driver.py"), str(folder), "3.0"],
-                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    assert done.returncode == 0, done.stderr[-2000:]
-    report = json.loads(done.stdout.strip().splitlines()[-1])
-    assert report["status"] == "success", report["message"]
+    report = _run_standalone(folder, tmp_path, 3.0, ("x", "y", "vx", "vy"))
     assert report["stats"]["state_switches"] >= 1
     values = {name: np.array(v) for name, v in report["values"].items()}
     assert len(values) == 4, report["names"][:40]
@@ -57,3 +53,31 @@ def test_standalone_pendulum_switches_states_without_the_compiler(tmp_path):
     for name, trajectory in values.items():
         # the same generated code and runtime in this process: the same trajectory
         np.testing.assert_allclose(trajectory, reference[name], atol=1e-9)
+
+
+def test_standalone_four_bar_gives_up_the_rocker_angle_at_its_extremes(tmp_path):
+    model = MODELS / "FourBarRockerStates.mph"
+    folder = write_standalone(mphlang.load(model), tmp_path / "build")
+    names = ("jointA.phi", "rocker.body.phi", "coupler.frame_b.x", "coupler.frame_b.y")
+    report = _run_standalone(folder, tmp_path, 1.2, names)
+    assert report["stats"]["state_switches"] >= 1  # the rocker angle is given up at its first extreme
+    values = {name: np.array(v) for name, v in report["values"].items()}
+    assert len(values) == 4, report["names"][:40]
+    # C = coupler.frame_b stays on the circle of radius c = 0.45 about D = (0.55, 0)
+    closure = np.hypot(values["coupler.frame_b.x"] - 0.55, values["coupler.frame_b.y"]) - 0.45
+    assert np.max(np.abs(closure)) < 1e-6
+    assert np.ptp(values["jointA.phi"]) > 2 * np.pi  # the crank has made a full turn
+    reference = mphlang.load(model).simulate(stop=1.2, rtol=1e-6, atol=1e-8, points=201)
+    for name, trajectory in values.items():
+        np.testing.assert_allclose(trajectory, reference[name], atol=1e-9)
+
+
+def _run_standalone(folder: Path, tmp_path: Path, stop: float, names) -> dict:
+    """Simulate the standalone `folder` to `stop` in a subprocess without the compiler; its report."""
+    (tmp_path / "driver.py").write_text(DRIVER)
+    done = subprocess.run([sys.executable, str(tmp_path / "driver.py"), str(folder), str(stop), ",".join(names)],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["status"] == "success", report["message"]
+    return report

@@ -20,6 +20,6 @@ MODELS = sorted((ROOT / "models").rglob("*.mph"))
 
 @pytest.mark.parametrize("path", MODELS, ids=[str(p.relative_to(ROOT / "models")) for p in MODELS])
 def test_model_flat_output_matches_golden(request, path):
-    flat = flatten(parse_file(path))
+    flat = flatten(parse_file(path), libs=[str(path.parent)])  # siblings, as `mph` finds them
     name = "models/" + str(path.relative_to(ROOT / "models")).replace("/", "__").replace(".mph", ".txt")
     check_golden(request, name, flat.pretty())

@@ -24,7 +24,7 @@ GOLDENS = Path(__file__).resolve().parent / "goldens"
 
 @pytest.mark.parametrize("path", MODELS, ids=[str(p.relative_to(ROOT / "models")) for p in MODELS])
 def test_model_structure_matches_golden(request, path):
-    text = analyze(flatten(parse_file(path))).pretty()
+    text = analyze(flatten(parse_file(path), libs=[str(path.parent)])).pretty()  # siblings, as `mph` finds them
     golden = GOLDENS / str(path.relative_to(ROOT / "models")).replace("/", "__").replace(".mph", ".txt")
     if request.config.getoption("--update-goldens"):
         golden.write_text(text)
