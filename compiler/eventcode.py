@@ -17,6 +17,7 @@ from __future__ import annotations
 import symengine as se
 
 from . import symbolic
+from .funcgen import message_code
 from . import symengine_api as api
 from .pycode import Printer
 
@@ -32,8 +33,8 @@ class EventPrinter(Printer):
     true at the event where the relation became true.
     """
 
-    def __init__(self, names, left: Printer | None = None, initial: str = "False"):
-        super().__init__(names)
+    def __init__(self, names, left: Printer | None = None, initial: str = "False", calls: dict | None = None):
+        super().__init__(names, calls)
         self.left = left
         self.initial = initial  # the code of initial(): a variable of the function, or False
 
@@ -60,8 +61,9 @@ def _pre_of(expr):
     return expr.xreplace({s: symbolic.pre(s) for s in expr.free_symbols if not symbolic.is_pre(s)})
 
 
-def event_source(ir, names, function_source) -> str:
-    """The event part of the generated module for a `solveir.SolveIR` (see module docstring)."""
+def event_source(ir, names, function_source, calls: dict | None = None) -> str:
+    """The event part of the generated module for a `solveir.SolveIR` (see module docstring);
+    `calls` the generated names of kept functions and delays (`funcgen.function_source`)."""
     first = len(ir.parameters)
     discrete = {d.name: first + k for k, d in enumerate(ir.discrete)}
 
@@ -76,9 +78,10 @@ def event_source(ir, names, function_source) -> str:
             return "p" + code  # y[i] -> py[i], yp[i] -> pyp[i]
         return code
 
-    printer = EventPrinter(event_names)
-    conditions_printer = EventPrinter(event_names, left=EventPrinter(left_names, initial="initial"), initial="initial")
-    actions_printer = EventPrinter(event_names, initial="initial")
+    printer = EventPrinter(event_names, calls=calls)
+    conditions_printer = EventPrinter(event_names, left=EventPrinter(left_names, initial="initial", calls=calls),
+                                      initial="initial", calls=calls)
+    actions_printer = EventPrinter(event_names, initial="initial", calls=calls)
     asserts = [se.Piecewise((1.0, a.condition), (-1.0, True)) for a in ir.asserts]
     parts = [
         function_source("indicators", [i.expression for i in ir.indicators], printer),
@@ -88,6 +91,7 @@ def event_source(ir, names, function_source) -> str:
         _actions(ir.whens, names, actions_printer),
         function_source("assert_values", asserts, printer),
         f"ASSERT_INFO = {[[a.message, a.location] for a in ir.asserts]!r}",
+        _assert_texts(ir.asserts, printer),
     ]
     return "\n\n\n".join(parts)
 
@@ -125,10 +129,10 @@ def _actions(branches, names, printer) -> str:
     blocks, functions = [], []
     for k, branch in enumerate(branches):
         lines = [f"def _when_{k}(t, y, yp, p, u, pp, initial=False):", _UNPACK]
-        reinits, message = [], None
+        reinits, message = [], "None"
         for j, action in _ordered(branch.actions):
             if action.kind == "terminate":
-                message = action.message
+                message = message_code(action.message, action.text, printer)
                 continue
             target = names(action.target)
             if action.kind == "reinit":  # all reinits see the states before any of them
@@ -136,7 +140,7 @@ def _actions(branches, names, printer) -> str:
                 reinits.append(f"    {target} = _v{j}")
             else:  # a discrete assignment is seen by the equations of the branch after it
                 lines.append(f"    {target} = {printer.print(action.value)}")
-        lines += reinits + [f"    return np.array(y, dtype=float), np.array(p, dtype=float), {message!r}"]
+        lines += reinits + [f"    return np.array(y, dtype=float), np.array(p, dtype=float), {message}"]
         blocks.append("\n".join(lines))
         functions.append(f"_when_{k}")
     blocks.append(f"WHEN_ACTIONS = [{', '.join(functions)}]")
@@ -163,3 +167,16 @@ def _ordered(actions) -> list:
         order.append(ready[0])
         placed.add(ready[0][0])
     return order + [(j, a) for j, a in enumerate(actions) if a.kind != "assign"]
+
+
+def _assert_texts(asserts, printer) -> str:
+    """`ASSERT_TEXTS`: per assert, None or (t, y, yp, p, u) -> its message with `String(x)` formatted there."""
+    blocks, names = [], []
+    for k, item in enumerate(asserts):
+        if not item.text:
+            names.append("None")
+            continue
+        blocks.append("\n".join([f"def _assert_text_{k}(t, y, yp, p, u):", _UNPACK.replace("; pp = pp.tolist()", ""),
+                                 f"    return {message_code(item.message, item.text, printer)}"]))
+        names.append(f"_assert_text_{k}")
+    return "\n\n\n".join(blocks + [f"ASSERT_TEXTS = [{', '.join(names)}]"])

@@ -157,12 +157,104 @@ class WhenAction:
 
 @dataclass(frozen=True)
 class FlatAssert:
-    """`assert(condition, message)`, checked during simulation."""
+    """`assert(condition, message, level)`, checked during simulation."""
 
     condition: Any
-    message: str
+    message: Any
+    """A str, or a `symbolic.Text` with `String(x)` values formatted at run time."""
     component: str = ""
     span: Span | None = None
+    level: str = "error"
+    """`error` stops the simulation; `warning` (AssertionLevel.warning) does not (MLS 8.3.7)."""
+
+
+@dataclass(frozen=True)
+class FlatDelay:
+    """One `delay(expression, delay, max)`: in the equations the application `delay(k, delay, time)` of
+    its index k stands for expression(time - delay) (MLS 3.7.4.1), read from the run-time history."""
+
+    expression: Any
+    """The delayed expression (symengine)."""
+    delay: Any
+    """The delay time (symengine, >= 0)."""
+    max_delay: Any
+    """`dmax`: how far back the history must reach (the delay itself when it is a parameter)."""
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class FunctionVariable:
+    """An input, output or protected variable of a kept function."""
+
+    name: str
+    type_name: str
+    """`Real`, `Integer`, `Boolean` or `String`."""
+    role: str
+    """`input`, `output` or `protected`."""
+    dims: tuple = ()
+    """Checked size expressions (`lang.ast`), None for `:` (the size of the value given)."""
+    default: Any = None
+    """The checked binding (`lang.ast` expression), or None."""
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class FlatFunction:
+    """A user function kept as code: its interface and its checked body.
+
+    The body is the function's statements with every name resolved: a
+    `ComponentRef` names one of `variables` or an iterator, package constants
+    are literals, and a call names a built-in or another `FlatFunction` by its
+    full name. Code generation prints it as it is (`compiler/funcgen.py`).
+    """
+
+    name: str
+    """Full name, e.g. `Pkg.polyval`."""
+    variables: tuple[FunctionVariable, ...]
+    """Inputs, outputs and protected variables in declaration order."""
+    body: tuple = ()
+    """Checked `lang.ast` statements."""
+    derivative: str | None = None
+    """Full name of the function of `annotation(derivative = ...)` (MLS 12.7.1), or None."""
+    no_derivative: tuple[str, ...] = ()
+    """Inputs listed with `noDerivative`/`zeroDerivative`: the derivative function takes no seed for them."""
+    span: Span | None = None
+
+    def inputs(self) -> list[FunctionVariable]:
+        """The inputs in declaration order (the order of positional arguments)."""
+        return [v for v in self.variables if v.role == "input"]
+
+    def outputs(self) -> list[FunctionVariable]:
+        """The outputs in declaration order."""
+        return [v for v in self.variables if v.role == "output"]
+
+    def pretty(self) -> str:
+        """The checked function as Modelica text."""
+        from ..lang.printer import print_expr, print_statements
+
+        lines = [f"function {self.name}"]
+        for v in self.variables:
+            prefix = "protected " if v.role == "protected" else f"{v.role} "
+            dims = "[" + ", ".join(":" if d is None else print_expr(d) for d in v.dims) + "]" if v.dims else ""
+            default = f" = {print_expr(v.default)}" if v.default is not None else ""
+            lines.append(f"  {prefix}{v.type_name} {v.name}{dims}{default};")
+        lines += ["algorithm", *print_statements(self.body, 1), f"end {self.name};"]
+        return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class FunctionCall:
+    """One call signature of a kept function in the equations: the argument sizes it is called with.
+
+    The call `f(x, A)` with x of size 3 and A of size 2x2 is the symengine
+    application `<key>(k, x[1], x[2], x[3], A[1,1], ...)` with `key` = `f#3;2x2`
+    and k the element of the flattened outputs (first output first) it stands for.
+    """
+
+    function: str
+    """The FlatFunction's full name."""
+    input_shapes: tuple[tuple[int, ...], ...]
+    output_shapes: tuple[tuple[int, ...], ...]
 
 
 @dataclass(frozen=True)
@@ -177,8 +269,12 @@ class FlatModel:
     initial_equations: tuple[FlatEquation, ...] = ()
     whens: tuple[FlatWhen, ...] = ()
     asserts: tuple[FlatAssert, ...] = ()
-    functions: dict[str, Any] = field(default_factory=dict)
-    """User functions kept as calls (not inlined): name -> lang.ast.ClassDef."""
+    functions: dict[str, FlatFunction] = field(default_factory=dict)
+    """User functions kept as code (not inlined), by full name, with the functions they call."""
+    function_calls: dict[str, FunctionCall] = field(default_factory=dict)
+    """The symengine function name of each call signature of a kept function -> the signature."""
+    delays: tuple[FlatDelay, ...] = ()
+    """The `delay(...)` operators, by the index their applications carry."""
     experiment: dict[str, float] = field(default_factory=dict)
     """From `annotation(experiment(...))`: StartTime, StopTime, Tolerance, Interval."""
     description: str = ""
@@ -239,7 +335,8 @@ class FlatModel:
              "whens": [{"component", "span", "branches": [{"condition": str,
                         "actions": [{"kind": "assign|reinit|terminate", "target", "value", "message", "span"}]}]}],
              "asserts": [{"condition", "message", "component", "span"}],
-             "functions": [str]}
+             "functions": [str],
+             "delays": [{"expression", "delay", "max_delay", "span"}]}
         """
         import json
 
@@ -327,7 +424,7 @@ def _when_lines(when: FlatWhen) -> list[str]:
             elif action.kind == "reinit":
                 lines.append(f"    reinit({action.target}, {_expr_text(action.value)});")
             else:
-                lines.append(f"    terminate({_quote(action.message)});")
+                lines.append(f"    terminate({_quote(str(action.message))});")
     where = f"  // {when.component or 'top level'}{_where(when.span)}"
     lines.append("  end when;" + where)
     return lines
@@ -335,7 +432,7 @@ def _when_lines(when: FlatWhen) -> list[str]:
 
 def _render_text(model: FlatModel) -> str:
     head = f"class {model.name}" + (f" {_quote(model.description)}" if model.description else "")
-    lines = [head]
+    lines = [f.pretty() for f in model.functions.values()] + [head]
     lines += [f"  {_declaration(v)}" for v in model.variables.values()]
     if model.initial_equations:
         lines.append("initial equation")
@@ -344,8 +441,11 @@ def _render_text(model: FlatModel) -> str:
     lines += [_equation_line(eq) for eq in model.equations]
     for when in model.whens:
         lines += _when_lines(when)
+    for k, item in enumerate(model.delays):
+        lines.append(f"  // delay({k}, ...) = delay({_expr_text(item.expression)}, {_expr_text(item.delay)}, "
+                     f"{_expr_text(item.max_delay)}){_where(item.span)}")
     for item in model.asserts:
-        lines.append(f"  assert({_expr_text(item.condition)}, {_quote(item.message)});  // {item.component or 'top level'}"
+        lines.append(f"  assert({_expr_text(item.condition)}, {_quote(str(item.message))});  // {item.component or 'top level'}"
                      f"{_where(item.span)}")
     if model.experiment:
         settings = ", ".join(f"{k} = {v:g}" for k, v in model.experiment.items())
@@ -404,9 +504,11 @@ def _render_dict(model: FlatModel) -> dict:
         "equations": [_equation_dict(eq) for eq in model.equations],
         "initial_equations": [_equation_dict(eq) for eq in model.initial_equations],
         "whens": [_when_dict(w) for w in model.whens],
-        "asserts": [{"condition": _expr_text(a.condition), "message": a.message, "component": a.component,
+        "asserts": [{"condition": _expr_text(a.condition), "message": str(a.message), "component": a.component,
                      "span": _span_dict(a.span)} for a in model.asserts],
         "functions": sorted(model.functions),
+        "delays": [{"expression": _expr_text(d.expression), "delay": _expr_text(d.delay),
+                    "max_delay": _expr_text(d.max_delay), "span": _span_dict(d.span)} for d in model.delays],
     }
 
 

@@ -45,6 +45,9 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF103 | an index out of range |
 | EF104 | a connector or component used where a value is expected |
 | EF105 | a wrong call of a user function |
+| EF106 | array sizes that do not match (operands, constructor elements, an implicit `for` range) |
+| EF107 | a construct a function may not contain (MLS 12.2): `der`, `when`, `time`, assigning an input, ... |
+| EF108 | a condition (`if`, `while`, `assert`, `when`) that is not a Boolean scalar, or a `for` range that is no vector |
 """
 
 from __future__ import annotations
@@ -57,11 +60,15 @@ from ..lang import ast
 from ..lang.memory import gc_paused
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
-from . import symbolic
+from . import arrays, astutil, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
-from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
-from .functions import call_function
+from .flat import (
+    FlatAssert, FlatDelay, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability,
+)
+from .algorithms import flatten_algorithm
+from .funcbody import FunctionTable
+from .functions import call_function, call_outputs
 from .instantiate import (
     ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate, pick_element,
 )
@@ -118,18 +125,23 @@ def _collect_models(cls: ClassRef | None, world: ClassWorld, out: list[ClassRef]
                 _collect_models(world.nested(cls, element), world, out)
 
 
-class _Scope:
-    """Where an expression is converted: instance path, lexical class, `for` indices."""
+class Scope:
+    """Where an expression is converted: instance path, lexical class, `for` indices, and in an
+    algorithm the values assigned so far (`env`: leaf Instance -> value, or None for its symbol)."""
 
-    __slots__ = ("path", "lexical", "loop")
+    __slots__ = ("path", "lexical", "loop", "env")
 
-    def __init__(self, path: str, lexical: ClassRef | None, loop: dict | None = None) -> None:
+    def __init__(self, path: str, lexical: ClassRef | None, loop: dict | None = None, env=None) -> None:
         self.path = path
         self.lexical = lexical
         self.loop = loop or {}
+        self.env = env
 
-    def with_index(self, name: str, value) -> "_Scope":
-        return _Scope(self.path, self.lexical, {**self.loop, name: value})
+    def with_index(self, name: str, value) -> "Scope":
+        return Scope(self.path, self.lexical, {**self.loop, name: value}, self.env)
+
+    def with_env(self, env) -> "Scope":
+        return Scope(self.path, self.lexical, self.loop, env)
 
 
 class Flattener:
@@ -144,7 +156,9 @@ class Flattener:
         self.initial: list[FlatEquation] = []
         self.whens: list[FlatWhen] = []
         self.asserts: list[FlatAssert] = []
-        self.functions: dict = {}
+        self.kept = FunctionTable()
+        """User functions kept as code and their call signatures."""
+        self.delays: list[FlatDelay] = []
         self.connects: list[ConnectRecord] = []
         self.interfaces: list[tuple[Instance, str]] = []
         """(connector or input, path of the component where a connect to it would be written)."""
@@ -173,7 +187,8 @@ class Flattener:
         return FlatModel(
             name=root.cls.full_name, variables=self.variables, equations=tuple(self.equations),
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
-            functions=self.functions, experiment=experiment,
+            functions=self.kept.functions, function_calls=self.kept.calls, delays=tuple(self.delays),
+            experiment=experiment,
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
             structural=structural,
         )
@@ -233,8 +248,11 @@ class Flattener:
         needed a subscript, a size or an array falls back to the AST walk.
         """
         info = self.tree.class_info(node.cls)
-        for section, _owner in info.algorithms:
-            self.error("EF007", "algorithm sections are only supported inside functions", section.span)
+        self._equation_sections(node, info)
+        for section, owner in info.algorithms:
+            self.guarded(lambda s=section, o=owner: flatten_algorithm(self, s, Scope(node.path, o), o))
+
+    def _equation_sections(self, node: Instance, info) -> None:
         template = self._templates.get(id(node.cls))
         if template is not None and node.path:
             equations, initial = template.instantiate(node.path)
@@ -244,7 +262,7 @@ class Flattener:
         marks = (len(self.equations), len(self.initial), len(self.errors), len(self.builder.errors))
         self._structural_use = False
         for section, owner in info.equations:
-            scope = _Scope(node.path, owner)
+            scope = Scope(node.path, owner)
             for equation in section.equations:
                 self.guarded(lambda e=equation, s=scope, i=section.initial: self._equation(e, s, i))
         clean = marks[2:] == (len(self.errors), len(self.builder.errors)) and not self._structural_use
@@ -304,8 +322,8 @@ class Flattener:
             return symbolic.number(expr.value) if expr.is_integer else se.Float(float(expr.value))
         if isinstance(expr, ast.String):
             return expr.value
-        value = self.convert(expr, _Scope(bound.scope, bound.lexical))
-        return pick_element(value, bound.index, expr.span)
+        value = self.convert(expr, Scope(bound.scope, bound.lexical))
+        return pick_element(value, bound.index, expr.span, bound.shape)
 
     def _binding_equation(self, leaf: Instance, value) -> None:
         if isinstance(value, np.ndarray):
@@ -319,7 +337,7 @@ class Flattener:
 
     # ------------------------------------------------------------ expressions
 
-    def convert(self, expr: ast.Expr, scope: _Scope):
+    def convert(self, expr: ast.Expr, scope: Scope):
         """Symbolic value of `expr`: variables as symbols, package constants and loop indices as numbers."""
         def index_value(sub, end):
             self._structural_use = True
@@ -327,10 +345,12 @@ class Flattener:
 
         def resolve(ref: ast.ComponentRef):
             target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value)
-            return self._value(target, ref)
+            return self._value(target, ref, scope.env)
 
         def call(node: ast.Call, args, named):
-            return call_function(self.builder, node, args, named, scope.lexical, kept=self.functions)
+            if not node.func.is_global and node.func.dotted == "delay":
+                return self._delay(node, args)
+            return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept)
 
         def structural(node):
             self._structural_use = True
@@ -338,24 +358,42 @@ class Flattener:
 
         return symbolic.to_symbolic(expr, resolve, call=call, is_constant=self._is_constant, structural=structural)
 
-    def _value(self, target, ref: ast.ComponentRef):
+    def _value(self, target, ref: ast.ComponentRef, env=None):
         if isinstance(target, Instance):
             if target.is_array:
                 self._structural_use = True
                 out = np.empty(target.dims, dtype=object)
                 for index, element in target.elements.items():
-                    out[tuple(i - 1 for i in index)] = self._value(element, ref)
+                    out[tuple(i - 1 for i in index)] = self._value(element, ref, env)
                 return out
             if not target.cls.is_builtin:
                 raise StructuralError("EF104", f"`{target.path}` is a {target.kind}, not a value", ref.span)
-            return symbolic.var(target.path)
+            if target.cls.name == "String":  # known while flattening (SPEC 1.2: parameters only)
+                return self.builder.leaf_value(target, ref, "a String")
+            assigned = env(target) if env is not None else None
+            return symbolic.var(target.path) if assigned is None else assigned
         if isinstance(target, np.ndarray):
-            return symbolic._elementwise(lambda t: self._value(t, ref), target)
+            return symbolic._elementwise(lambda t: self._value(t, ref, env), target)
         if isinstance(target, (int, float)):
             return symbolic.number(target)
         if isinstance(target, se.Basic):
             return target
         return self.builder.value_of_target(target, ref, "a constant")
+
+    def _delay(self, node: ast.Call, args: list):
+        """`delay(e, d[, dmax])`: the application `delay(k, d, time)` of the k-th delayed expression (MLS 3.7.4.1)."""
+        if len(args) not in (2, 3) or any(isinstance(a, (np.ndarray, str)) for a in args):
+            raise StructuralError("EF105", "`delay` takes a scalar expression, a delay and optionally the "
+                                  "largest delay: delay(e, d) or delay(e, d, dmax)", node.span)
+        expression, delay = symbolic.as_number(args[0]), symbolic.as_number(args[1])
+        largest = symbolic.as_number(args[2]) if len(args) == 3 else delay
+        if not all(self._is_constant(s) for s in largest.free_symbols):
+            raise StructuralError("EF105", "the largest delay of `delay(e, d, dmax)` must be a parameter "
+                                  "expression (give dmax for a varying delay)", node.span)
+        self.delays.append(FlatDelay(expression, delay, largest, node.span))
+        self._structural_use = True  # each instance has delays of its own: no equation template
+        # `time` as an argument: the value varies with time, though no unknown of now enters it
+        return symbolic.function("delay")(se.Integer(len(self.delays) - 1), delay, symbolic.TIME)
 
     def _is_constant(self, symbol) -> bool:
         node = self.tree.nodes.get(symbol.name)
@@ -363,7 +401,7 @@ class Flattener:
 
     # ------------------------------------------------------------ equations
 
-    def _equation(self, eq, scope: _Scope, initial: bool, sink: list | None = None) -> None:
+    def _equation(self, eq, scope: Scope, initial: bool, sink: list | None = None) -> None:
         """Expand one equation into `sink` (default: the model's equations or initial equations)."""
         target = sink if sink is not None else (self.initial if initial else self.equations)
         kind = OriginKind.INITIAL if initial else OriginKind.COMPONENT
@@ -387,33 +425,79 @@ class Flattener:
         elif isinstance(eq, ast.CallEquation):
             self._call_equation(eq, scope)
 
-    def _simple(self, eq: ast.SimpleEquation, scope: _Scope, target: list, kind: OriginKind) -> None:
+    def _simple(self, eq: ast.SimpleEquation, scope: Scope, target: list, kind: OriginKind) -> None:
+        if isinstance(eq.lhs, ast.OutputTuple):
+            self._multi_output(eq, scope, target, kind)
+            return
         lhs, rhs = self.convert(eq.lhs, scope), self.convert(eq.rhs, scope)
         origin = Origin(kind, scope.path)
         for left, right in _pairs(lhs, rhs, eq.span):
             left, right = symbolic.as_number(left), symbolic.as_number(right)
             target.append(FlatEquation(left - right, origin, eq.span, f"{left} = {right}", lhs=left, rhs=right))
 
-    def _for(self, eq, scope: _Scope, body_action) -> None:
+    def _multi_output(self, eq: ast.SimpleEquation, scope: Scope, target: list, kind: OriginKind) -> None:
+        """`(a, , c) = f(x)`: each listed output of the call equals its slot (MLS 8.3.1)."""
+        outputs = self.call_outputs(eq.rhs, scope, len(eq.lhs.elements), eq.span)
+        origin = Origin(kind, scope.path)
+        for slot, value in zip(eq.lhs.elements, outputs):
+            if slot is None:
+                continue
+            for left, right in _pairs(self.convert(slot, scope), value, eq.span):
+                left, right = symbolic.as_number(left), symbolic.as_number(right)
+                target.append(FlatEquation(left - right, origin, eq.span, f"{left} = {right}", lhs=left, rhs=right))
+
+    def call_outputs(self, node, scope: Scope, wanted: int, span) -> list:
+        """The first `wanted` outputs of user-function call `node` (the right side of `(a, b) = f(x)`)."""
+        if not isinstance(node, ast.Call) or (not node.func.is_global and node.func.dotted in symbolic.BUILTIN_NAMES):
+            raise StructuralError("EF105", "the right side of `(a, b) = ...` must be a call of a user function "
+                                  "with several outputs", span)
+        args = [self.convert(a, scope) for a in node.args]
+        named = {n.name: self.convert(n.value, scope) for n in node.named_args}
+        return call_outputs(self.builder, node, args, named, scope.lexical, kept=self.kept, wanted=wanted)
+
+    def _for(self, eq, scope: Scope, body_action) -> None:
         """Unroll a `for` (several indices nest, the first outermost)."""
-        def unroll(indices, current: _Scope):
+        def unroll(indices, current: Scope):
             if not indices:
                 for inner in eq.body:
                     self.guarded(lambda e=inner, s=current: body_action(e, s))
                 return
             index = indices[0]
             if index.range is None:
-                raise StructuralError("EF007", f"`for {index.name}` needs an explicit range", index.span)
-            values = self.tree.evaluate(index.range, current.path, current.lexical, current.loop,
-                                        f"the range of `for {index.name}`")
+                values = self._implicit_range(index, eq.body, current)
+            else:
+                values = self.tree.evaluate(index.range, current.path, current.lexical, current.loop,
+                                            f"the range of `for {index.name}`")
             if not isinstance(values, np.ndarray):
-                values = np.array([values], dtype=object)
+                raise StructuralError("EF108", f"the range of `for {index.name}` must be a vector, not a scalar",
+                                      index.range.span)
             for value in values.flat:
                 unroll(indices[1:], current.with_index(index.name, value))
 
         unroll(list(eq.indices), scope)
 
-    def _static_condition(self, condition: ast.Expr, scope: _Scope):
+    def _implicit_range(self, index: ast.ForIndex, body, scope: Scope) -> np.ndarray:
+        """`for i loop` ranges over the dimension `i` subscripts in the body (MLS 11.2.2.2); every
+        such dimension must have the same size."""
+        sizes = {}
+        for ref, dimension in astutil.index_uses(body, index.name):
+            try:
+                value = self.convert(ref, scope)
+            except (StructuralError, symbolic.SymbolicError):
+                continue  # it needs other iterators: the other uses decide
+            if isinstance(value, np.ndarray) and value.ndim > dimension:
+                sizes.setdefault(value.shape[dimension], ref)
+        if not sizes:
+            raise StructuralError("EF007", f"`for {index.name}` has no range and `{index.name}` indexes no array "
+                                  "to take one from", index.span)
+        if len(sizes) > 1:
+            listing = ", ".join(f"`{ref.dotted}` ({size})" for size, ref in sizes.items())
+            raise StructuralError("EF106", f"the implicit range of `for {index.name}` is ambiguous: it indexes "
+                                  f"dimensions of different sizes: {listing}", index.span)
+        self._structural_use = True
+        return symbolic.range_values(1, 1, next(iter(sizes)), index.span)
+
+    def _static_condition(self, condition: ast.Expr, scope: Scope):
         """se.true/se.false when the condition is known while flattening, else None."""
         try:
             value = self.tree.evaluate(condition, scope.path, scope.lexical, scope.loop, "this condition")
@@ -424,9 +508,10 @@ class Flattener:
         value = symbolic.as_condition(value, condition.span)
         return value if api.is_boolean_atom(value) else None
 
-    def _if(self, eq: ast.IfEquation, scope: _Scope, initial: bool, target: list, kind, sink) -> None:
+    def _if(self, eq: ast.IfEquation, scope: Scope, initial: bool, target: list, kind, sink) -> None:
         branches = []
         for condition, body in eq.branches:
+            self.check_condition(condition, scope, "if")
             known = self._static_condition(condition, scope)
             if known == se.false:
                 continue
@@ -445,7 +530,7 @@ class Flattener:
             return
         self._dynamic_if(eq, branches, scope, initial, target, kind)
 
-    def _dynamic_if(self, eq, branches, scope: _Scope, initial: bool, target: list, kind) -> None:
+    def _dynamic_if(self, eq, branches, scope: Scope, initial: bool, target: list, kind) -> None:
         """One Piecewise residual per equation position; every branch must have as many (EF005)."""
         collected = []
         for condition, body in branches:
@@ -468,7 +553,7 @@ class Flattener:
 
     # ------------------------------------------------------------ connect, when, calls
 
-    def _connect(self, eq: ast.ConnectEquation, scope: _Scope) -> None:
+    def _connect(self, eq: ast.ConnectEquation, scope: Scope) -> None:
         sides = []
         for ref in (eq.a, eq.b):
             def index_value(sub, end, ref=ref):
@@ -483,7 +568,7 @@ class Flattener:
             text = f"connect({_strip(a.path, scope.path)}, {_strip(b.path, scope.path)})"
             self.connects.append(ConnectRecord(a, b, a_inside, b_inside, scope.path, text, eq.span))
 
-    def _connectors(self, target, ref: ast.ComponentRef, scope: _Scope) -> list[tuple[Instance, bool]]:
+    def _connectors(self, target, ref: ast.ComponentRef, scope: Scope) -> list[tuple[Instance, bool]]:
         """The connector instances a connect side names, each with its inside flag."""
         items = list(target.flat) if isinstance(target, np.ndarray) else [target]
         expanded = []
@@ -501,28 +586,39 @@ class Flattener:
             result.append((item, not outside))
         return result
 
-    def _when(self, eq: ast.WhenEquation, scope: _Scope) -> None:
+    def _when(self, eq: ast.WhenEquation, scope: Scope) -> None:
         from .flat import WhenAction
         branches = []
         for condition_node, body in eq.branches:
-            condition = self.convert(condition_node, scope)
-            if isinstance(condition, np.ndarray):
-                condition = se.Or(*[symbolic.as_condition(c) for c in condition.flat])
-            else:
-                condition = symbolic.as_condition(condition, condition_node.span) \
-                    if symbolic.function_name(condition) is None else condition
+            conditions = self.when_conditions(condition_node, scope)
             actions: list[WhenAction] = []
             for inner in body:
                 self.guarded(lambda e=inner, a=actions: self._when_body(e, scope, a))
-            branches.append((condition, tuple(actions)))
+            branches += [(condition, tuple(actions)) for condition in conditions]
         self.whens.append(FlatWhen(tuple(branches), scope.path, eq.span))
 
-    def _when_body(self, eq, scope: _Scope, actions: list) -> None:
+    def when_conditions(self, node: ast.Expr, scope: Scope) -> list:
+        """The conditions of a `when` branch: one, or the elements of a vector condition. A vector's
+        branch acts when any element *becomes* true (MLS 8.3.5), so each element is a branch of its
+        own with the same actions; the first that rises acts (the branches of one clause exclude
+        one another)."""
+        self.check_condition(node, scope, "when", vector_ok=True)
+        condition = self.convert(node, scope)
+        if isinstance(condition, np.ndarray):
+            return [symbolic.as_condition(c, node.span) for c in condition.flat]
+        if symbolic.function_name(condition) is None:
+            return [symbolic.as_condition(condition, node.span)]
+        return [condition]
+
+    def _when_body(self, eq, scope: Scope, actions: list) -> None:
         from .flat import WhenAction
         if isinstance(eq, ast.SimpleEquation):
-            targets = self.convert(eq.lhs, scope)
-            values = self.convert(eq.rhs, scope)
-            pairs = _pairs(targets, values, eq.span)
+            if isinstance(eq.lhs, ast.OutputTuple):  # (a, b) = f(x) in a when: each slot assigned
+                outputs = self.call_outputs(eq.rhs, scope, len(eq.lhs.elements), eq.span)
+                pairs = [pair for slot, value in zip(eq.lhs.elements, outputs) if slot is not None
+                         for pair in _pairs(self.convert(slot, scope), value, eq.span)]
+            else:
+                pairs = _pairs(self.convert(eq.lhs, scope), self.convert(eq.rhs, scope), eq.span)
             for target, value in pairs:
                 if not api.is_symbol(target) or target.name not in self.tree.nodes:
                     raise StructuralError("EF007", "the left side of an equation in `when` must be a variable",
@@ -538,7 +634,7 @@ class Flattener:
             what = {ast.ConnectEquation: "`connect`", ast.WhenEquation: "a nested `when`"}.get(type(eq), "this equation")
             raise StructuralError("EF007", f"{what} is not allowed inside `when` (MLS 8.3.5)", eq.span)
 
-    def _when_if(self, eq: ast.IfEquation, scope: _Scope, actions: list) -> None:
+    def _when_if(self, eq: ast.IfEquation, scope: Scope, actions: list) -> None:
         for condition, body in eq.branches:
             known = self._static_condition(condition, scope)
             if known is None:
@@ -550,7 +646,7 @@ class Flattener:
         for inner in eq.else_body:
             self._when_body(inner, scope, actions)
 
-    def _when_call(self, eq: ast.CallEquation, scope: _Scope, actions: list) -> None:
+    def _when_call(self, eq: ast.CallEquation, scope: Scope, actions: list) -> None:
         from .flat import WhenAction
         name = eq.call.func.dotted
         if name == "reinit":
@@ -563,27 +659,72 @@ class Flattener:
             actions.append(WhenAction("reinit", target.name, value, span=eq.span))
         elif name == "terminate":
             message = self.convert(eq.call.args[0], scope) if eq.call.args else ""
-            actions.append(WhenAction("terminate", message=str(message), span=eq.span))
+            actions.append(WhenAction("terminate", message=symbolic.message_value(message), span=eq.span))
         elif name == "assert":
             self._call_equation(eq, scope)
         else:
             raise StructuralError("EF007", f"`{name}(...)` is not allowed inside `when`", eq.span)
 
-    def _call_equation(self, eq: ast.CallEquation, scope: _Scope) -> None:
+    def _call_equation(self, eq: ast.CallEquation, scope: Scope) -> None:
         name = eq.call.func.dotted
         if name in ("reinit", "terminate"):
             raise StructuralError("EF007", f"`{name}` is only allowed inside `when`", eq.span)
         if name != "assert":
             raise StructuralError("EF007", f"a call to `{name}` is not an equation", eq.span)
-        args = list(eq.call.args)
-        named = {a.name: a.value for a in eq.call.named_args}
+        self.asserts.append(self.flat_assert(eq.call, scope, eq.span))
+
+    def flat_assert(self, call: ast.Call, scope: Scope, span, guard=None) -> FlatAssert:
+        """`assert(condition, message, level)` (positional or named); `guard`: the condition under which
+        it is checked (the `if`s around it in an algorithm)."""
+        args = list(call.args)
+        named = {a.name: a.value for a in call.named_args}
         condition_node = args[0] if args else named.get("condition")
         message_node = args[1] if len(args) > 1 else named.get("message")
+        level_node = args[2] if len(args) > 2 else named.get("level")
         if condition_node is None:
-            raise StructuralError("EF007", "`assert` needs a condition", eq.span)
-        condition = symbolic.as_condition(self.convert(condition_node, scope), eq.span)
+            raise StructuralError("EF007", "`assert` needs a condition", span)
+        self.check_condition(condition_node, scope, "assert")
+        condition = symbolic.as_condition(self.convert(condition_node, scope), span)
+        if guard is not None and guard != se.true:
+            condition = se.Or(se.Not(guard), condition)
         message = self.convert(message_node, scope) if message_node is not None else ""
-        self.asserts.append(FlatAssert(condition, str(message), scope.path, eq.span))
+        warning = isinstance(level_node, ast.ComponentRef) and level_node.dotted in (
+            "AssertionLevel.warning", "warning")
+        return FlatAssert(condition, symbolic.message_value(message), scope.path, span,
+                          "warning" if warning else "error")
+
+    def check_condition(self, node, scope: Scope, what: str, vector_ok: bool = False) -> None:
+        """EF108 for a condition that is plainly not a Boolean scalar: a number, an arithmetic
+        expression, a Real or Integer variable, an array (MLS 8.3.4, 11.2.4, 8.3.7)."""
+        kind = self._value_kind(node, scope)
+        if kind is None or kind == "Boolean" or (vector_ok and kind == "array"):
+            return
+        shown = "an array" if kind == "array" else f"{'an' if kind[0] in 'AEIOU' else 'a'} {kind}"
+        raise StructuralError("EF108", f"the condition of `{what}` must be a Boolean scalar, not {shown}",
+                              getattr(node, "span", None))
+
+    def _value_kind(self, node, scope: Scope) -> str | None:
+        """`Boolean`, `Real`, `Integer`, `String`, `array`, or None when not plain from the syntax."""
+        if isinstance(node, ast.Number):
+            return "Integer" if node.is_integer else "Real"
+        if isinstance(node, ast.String):
+            return "String"
+        if isinstance(node, (ast.ArrayConstructor, ast.Matrix, ast.Range, ast.Comprehension)):
+            return "array" if not (isinstance(node, ast.Comprehension) and node.bare) else None
+        if isinstance(node, ast.BinaryOp) and node.op not in ("and", "or", "<", "<=", ">", ">=", "==", "<>"):
+            return "Real"
+        if isinstance(node, ast.UnaryOp) and node.op != "not":
+            return "Real"
+        if isinstance(node, ast.ComponentRef) and not any(p.subscripts for p in node.parts):
+            try:
+                target = self.builder.locate(node, scope.path, scope.lexical, scope.loop, None)
+            except (StructuralError, CompileError):
+                return None
+            if isinstance(target, Instance) and target.is_array:
+                return "array"
+            if isinstance(target, Instance) and target.cls.is_builtin:
+                return target.cls.name
+        return None
 
     # ------------------------------------------------------------ checks and extras
 
@@ -720,7 +861,8 @@ def _pairs(lhs, rhs, span: Span | None) -> list[tuple[object, object]]:
     if not left_array and not right_array:
         return [(lhs, rhs)]
     if left_array and right_array and lhs.shape != rhs.shape:
-        raise StructuralError("EF008", f"the sides of the equation have shapes {lhs.shape} and {rhs.shape}", span)
+        raise StructuralError("EF008", f"the left side of the equation is {arrays.shape_text(lhs)}, the right "
+                              f"side {arrays.shape_text(rhs)}", span)
     if not (left_array and right_array):
         raise StructuralError("EF008", "an array equated to a scalar", span)
     return list(zip(lhs.flat, rhs.flat))

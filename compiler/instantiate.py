@@ -42,6 +42,8 @@ class BoundExpr:
     """Class where its class and constant names are looked up."""
     index: tuple[int, ...] = ()
     """1-based element of the expression's array value this binding stands for (`()` = all)."""
+    shape: tuple[int, ...] = ()
+    """The declared sizes `index` runs over: the value's leading sizes must be these (MLS 10.1)."""
 
 
 @dataclass(frozen=True)
@@ -196,6 +198,7 @@ class Instantiator:
         self._infos: dict[int, ClassInfo] = {}
         self._extends_mods: dict[tuple[str, int], Mod] = {}
         self._values: dict[str, object] = {}
+        self._symbolic_leaves = False  # variables read as symbols: only a shape is evaluated (`_shape_value`)
         self._evaluating: list[str] = []
         self._error_keys: set = set()
         self.failed: set[str] = set()
@@ -428,7 +431,7 @@ class Instantiator:
         self.nodes[path] = array
         for index in product(*[range(1, n + 1) for n in dims]):
             element_path = f"{path}[{','.join(map(str, index))}]"
-            element = replace(proto, path=element_path, mod=index_mod(mod, index), children={}, elements={})
+            element = replace(proto, path=element_path, mod=index_mod(mod, index, dims), children={}, elements={})
             array.elements[index] = element
             self.nodes[element_path] = element
         return array
@@ -455,13 +458,27 @@ class Instantiator:
             if mod.binding is None:
                 raise StructuralError("EI004", f"`{comp.name}` has a `:` size but no binding to take it from",
                                       comp.span)
-            value = self.bound_value(mod.binding, f"the size of `{comp.name}`")
+            value = self._shape_value(mod.binding, f"the size of `{comp.name}`")
             shape = value.shape if isinstance(value, np.ndarray) else ()
             if len(shape) < len(dim_exprs):
                 raise StructuralError("EI008", f"the binding of `{comp.name}` has {len(shape)} dimension(s), "
                                       f"the declaration {len(dim_exprs)}", mod.binding.expr.span)
         return tuple(shape[position] if isinstance(e, ast.Colon) else self._size(e, scope, owner, comp.name)
                      for position, e in enumerate(dim_exprs))
+
+    def _shape_value(self, binding: BoundExpr, what: str):
+        """The binding's value, or, when it reads variables, the binding with those variables as
+        symbols: only its shape matters (`Boolean ab[:] = b1 and b2`, MLS 10.1)."""
+        try:
+            return self.bound_value(binding, what)
+        except StructuralError as err:
+            if err.diagnostic.code != "EI003" or self._symbolic_leaves:
+                raise
+        self._symbolic_leaves = True
+        try:
+            return self.bound_value(binding, what)
+        finally:
+            self._symbolic_leaves = False
 
     def _size(self, expr: ast.Expr, scope: str, owner: ClassRef, name: str) -> int:
         value = self.evaluate(expr, scope, owner, {}, f"the size of `{name}`")
@@ -492,7 +509,7 @@ class Instantiator:
             extra = list(node.children) if node is not None else []
             extra += list(loop)
             raise self.world.unknown(first.name, ref.span, None, lexical, extra)
-        return self._walk_class(found, ref, scope)
+        return self._walk_class(found, ref, scope, index_value)
 
     def _walk(self, target, parts, ref: ast.ComponentRef, index_value):
         """Follow the parts of `ref` below the instance (or array of instances) `target`."""
@@ -544,8 +561,9 @@ class Instantiator:
             out[flat_index] = inst.elements[index]
         return out
 
-    def _walk_class(self, found: Found, ref: ast.ComponentRef, scope: str | None):
-        """A dotted name through classes down to a constant: `Modelica.Constants.pi`."""
+    def _walk_class(self, found: Found, ref: ast.ComponentRef, scope: str | None, index_value=None):
+        """A dotted name through classes down to a constant: `Modelica.Constants.pi`, `Pkg.K[2]`
+        (a subscripted constant is returned as its element's value)."""
         parts = ref.parts
         position = 0
         while found.cls is not None:
@@ -556,10 +574,28 @@ class Instantiator:
             if member is None:
                 raise self.world.unknown(parts[position].name, ref.span, found.cls)
             found = member
-        if position != len(parts) - 1 or parts[position].subscripts:
-            raise StructuralError("EN003", f"only scalar constants of packages can be referenced: `{ref.dotted}`",
+        if position != len(parts) - 1 or (parts[position].subscripts and index_value is None):
+            raise StructuralError("EN003", f"only constants of packages can be referenced: `{ref.dotted}`",
                                   ref.span)
-        return found
+        if not parts[position].subscripts:
+            return found
+        return self._constant_element(self.constant_value(found, ref), parts[position], ref, index_value)
+
+    def _constant_element(self, value, part: ast.RefPart, ref: ast.ComponentRef, index_value):
+        """`K[i]`, `M[:, 2]` of a package constant's value."""
+        if not isinstance(value, np.ndarray) or value.ndim != len(part.subscripts):
+            raise StructuralError("EF102", f"`{ref.dotted}` has {np.ndim(value)} dimension(s), subscripted "
+                                  f"with {len(part.subscripts)}", ref.span)
+        picks = []
+        for sub, size in zip(part.subscripts, value.shape):
+            pick = list(range(1, size + 1)) if isinstance(sub, ast.Colon) else index_value(sub, size)
+            for i in pick if isinstance(pick, list) else [pick]:
+                if not 1 <= i <= size:
+                    raise StructuralError("EF103", f"index {i} out of range 1:{size} for `{ref.dotted}`", ref.span)
+            picks.append(pick)
+        grid = value[np.ix_(*[[i - 1 for i in (p if isinstance(p, list) else [p])] for p in picks])]
+        shape = [len(p) for p in picks if isinstance(p, list)]  # a scalar subscript drops its dimension
+        return grid.reshape(shape) if shape else grid.flat[0]
 
     # ------------------------------------------------------------ evaluation
 
@@ -620,6 +656,8 @@ class Instantiator:
         if not leaf.cls.is_builtin:
             raise StructuralError("EI003", f"`{leaf.path}` is not a scalar value ({what})", ref.span)
         if leaf.variability not in ("parameter", "constant"):
+            if self._symbolic_leaves:  # a shape is wanted (`_shape_value`): the variable as a symbol
+                return symbolic.var(leaf.path)
             raise StructuralError(
                 "EI003", f"`{leaf.path}` is not a parameter, but {what} must be known while flattening",
                 ref.span, (Note(f"`{leaf.path}` is declared here", leaf.span),))
@@ -639,7 +677,8 @@ class Instantiator:
                 value = self.bound_value(binding, what)
             finally:
                 self._evaluating.pop()
-        self._values[leaf.path] = value
+        if not self._symbolic_leaves:  # a value over variables is no parameter's value
+            self._values[leaf.path] = value
         return value
 
     def _default_value(self, leaf: Instance, ref, what: str):
@@ -652,7 +691,7 @@ class Instantiator:
     def bound_value(self, binding: BoundExpr, what: str):
         """Evaluate a binding and pick its element (`binding.index`)."""
         value = self.evaluate(binding.expr, binding.scope, binding.lexical, {}, what)
-        return pick_element(value, binding.index, binding.expr.span)
+        return pick_element(value, binding.index, binding.expr.span, binding.shape)
 
     def constant_value(self, found: Found, ref: ast.ComponentRef):
         """The value of a constant declared in a package (Modelica.Constants.pi)."""
@@ -670,12 +709,16 @@ class Instantiator:
         return value
 
 
-def pick_element(value, index: tuple[int, ...], span: Span | None = None):
-    """Element `index` (1-based) of an array value; a scalar stands for every element."""
+def pick_element(value, index: tuple[int, ...], span: Span | None = None, shape: tuple[int, ...] = ()):
+    """Element `index` (1-based) of an array value; a scalar stands for every element. `shape`, when
+    given, the declared sizes the value's leading sizes must equal."""
     if not index or not isinstance(value, np.ndarray):
         return value
     if value.ndim < len(index):
         raise StructuralError("EI008", f"binding has {value.ndim} dimension(s), the declaration {len(index)}", span)
+    if shape and value.shape[:len(shape)] != shape:
+        raise StructuralError("EI008", f"the binding is an array of size {list(value.shape)}, the declaration "
+                              f"{list(shape)} (MLS 10.1)", span)
     try:
         return value[tuple(i - 1 for i in index)]
     except IndexError as err:
@@ -683,14 +726,15 @@ def pick_element(value, index: tuple[int, ...], span: Span | None = None):
                               span) from err
 
 
-def index_mod(mod: Mod, index: tuple[int, ...]) -> Mod:
-    """The modification of one array element: `each` parts as they are, the others subscripted."""
+def index_mod(mod: Mod, index: tuple[int, ...], dims: tuple[int, ...]) -> Mod:
+    """The modification of element `index` of an array of size `dims`: `each` parts as they are,
+    the others subscripted."""
     if mod.empty:
         return mod
     binding = mod.binding
     if binding is not None and not mod.each:
-        binding = replace(binding, index=binding.index + index)
-    children = {k: (c if c.each else index_mod(c, index)) for k, c in mod.children.items()}
+        binding = replace(binding, index=binding.index + index, shape=binding.shape + dims)
+    children = {k: (c if c.each else index_mod(c, index, dims)) for k, c in mod.children.items()}
     return Mod(binding, children, mod.each, mod.final, mod.span)
 
 

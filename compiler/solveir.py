@@ -18,7 +18,10 @@ back end prints, and nothing a back end must decide. It holds
   assignments) and untorn nonlinear blocks;
 - state sets (the dummy derivatives the runtime chooses, runtime/system.py
   `StateSet`), event indicators, time events, `when` branches and asserts
-  as tables.
+  as tables; messages that format values (`String(x)`) as their parts;
+- the user functions kept as code (`flat.FlatFunction`: interface and
+  checked `lang.ast` statements, printed by `funcgen`), the call signatures
+  the expressions apply (`KeptCall`) and the `delay` table.
 
 Expressions are symengine values over flat names; `to_json` writes them as
 trees (`{"o": kind, "a": [...]}`), with `SCHEMA_VERSION`, and `from_json`
@@ -35,18 +38,20 @@ from dataclasses import dataclass, fields, is_dataclass
 
 import symengine as se
 
+from ..lang import ast
 from ..lang.diagnostics import error
+from ..lang.source import Span
 from . import symbolic
 from . import symengine_api as api
 from .events import alias_mapping, plan_events, relation_descriptions
-from .flat import Variability
-from .parameters import dependency_order, evaluate, parameter_values
+from .flat import FlatFunction, FunctionVariable, Variability
+from .parameters import dependency_order, evaluate, numeric_parameters, parameter_values
 from .structure import tearing
 from .structure.alias import substitute
 from .structure.explicit import solver_system
 from .structure.structured import StructuredDAE
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 """Raised whenever a field changes meaning; `from_json` refuses other versions."""
 
 
@@ -213,6 +218,8 @@ class Action:
     value: object = None
     message: str = ""
     location: str = ""
+    text: tuple = ()
+    """terminate: the message when it formats values (`Assert.text`), else ()."""
 
 
 @dataclass(frozen=True)
@@ -233,6 +240,38 @@ class Assert:
     condition: object
     message: str
     location: str = ""
+    text: tuple = ()
+    """The message when it formats values (`String(x)`): `str` and `Formatted` parts, else ()."""
+
+
+@dataclass(frozen=True)
+class Formatted:
+    """`String(value, name = option, ...)` in a message (MLS 3.7.1.2), formatted where it is evaluated."""
+
+    value: object
+    options: tuple = ()
+    """(named argument, expression or str) pairs."""
+
+
+@dataclass(frozen=True)
+class KeptCall:
+    """One call signature of a kept function (`flat.FunctionCall`): the equations apply `key`."""
+
+    key: str
+    """The name of its applications: `key(k, flat arguments...)` is the k-th flattened output."""
+    function: str
+    """The `functions` entry it calls."""
+    input_shapes: tuple
+    output_shapes: tuple
+
+
+@dataclass(frozen=True)
+class Delay:
+    """`delay(expression, delay, max_delay)`; the equations hold it as `delay(k, delay, time)`."""
+
+    expression: object
+    delay: object
+    max_delay: object
 
 
 @dataclass(frozen=True)
@@ -303,6 +342,12 @@ class SolveIR:
     structural: tuple = ()
     """(name, what needed its value) of the parameters built into the model while flattening (array
     sizes, `if` conditions, ...): a new value of one needs a new compile."""
+    functions: tuple = ()
+    """`flat.FlatFunction`s kept as code: interfaces and checked bodies (`lang.ast` statements)."""
+    calls: tuple = ()
+    """`KeptCall`s: the call signatures the expressions apply."""
+    delays: tuple = ()
+    """`Delay`s, by the index k of their applications."""
     schema_version: int = SCHEMA_VERSION
 
     def to_json(self) -> str:
@@ -329,7 +374,7 @@ def build(structured: StructuredDAE, explicit: bool = True) -> SolveIR:
 def build_reduced(reduced: StructuredDAE, structured: StructuredDAE) -> SolveIR:
     """The SolveIR of `reduced`, the closed-form reduction of `structured` (`explicit.solver_system`)."""
     layout = reduced.layout
-    params = dependency_order(reduced.flat.parameters())
+    params = dependency_order(numeric_parameters(reduced.flat))
     discrete = [v for v in reduced.variables.values() if v.variability == Variability.DISCRETE
                 and v.name not in reduced.aliases]
     known = {symbolic.var(v.name) for v in params}
@@ -364,14 +409,37 @@ def build_reduced(reduced: StructuredDAE, structured: StructuredDAE) -> SolveIR:
         parameter_jacobian=parameter_jacobian([eq.residual for eq in equations], params),
         init_parameter_jacobian=parameter_jacobian(init_rows, params) if init_rows else None,
         structural=tuple(sorted(reduced.flat.structural.items())),
+        functions=tuple(reduced.flat.functions.values()),
+        calls=tuple(KeptCall(key, c.function, tuple(map(tuple, c.input_shapes)), tuple(map(tuple, c.output_shapes)))
+                    for key, c in reduced.flat.function_calls.items()),
+        delays=tuple(_delays(reduced)),
     )
 
 
 def _branch(branch, reduced, in_p: set) -> WhenBranch:
+    mapping = alias_mapping(reduced) if any(a.kind == "terminate" for a in branch.actions) else {}
     actions = tuple(Action(a.kind, _action_target(a, reduced, in_p) if a.kind != "terminate" else "",
-                           None if a.value is None else se.sympify(a.value), a.message,
-                           str(a.span) if a.span is not None else "") for a in branch.actions)
+                           None if a.value is None else se.sympify(a.value), str(a.message),
+                           str(a.span) if a.span is not None else "", message_parts(a.message, mapping))
+                    for a in branch.actions)
     return WhenBranch(branch.clause, branch.condition, actions, branch.location)
+
+
+def message_parts(message, mapping) -> tuple:
+    """The parts of a message that formats values at run time (`symbolic.Text`), the eliminated
+    variables of its values replaced by `mapping`; () for a plain string."""
+    if not isinstance(message, symbolic.Text):
+        return ()
+    return tuple(part if isinstance(part, str) else
+                 Formatted(substitute(se.sympify(part[0]), mapping),
+                           tuple((k, v if isinstance(v, str) else se.sympify(v)) for k, v in part[1]))
+                 for part in message.parts)
+
+
+def _delays(reduced):
+    mapping = alias_mapping(reduced) if reduced.flat.delays else {}
+    for d in reduced.flat.delays:
+        yield Delay(substitute(se.sympify(d.expression), mapping), se.sympify(d.delay), se.sympify(d.max_delay))
 
 
 def _action_target(action, reduced, in_p: set) -> str:
@@ -476,8 +544,9 @@ def _unknowns(reduced, defaults) -> tuple:
 def _parameters(params, defaults) -> tuple:
     result = []
     for variable in params:
-        binding = variable.binding if isinstance(variable.binding, se.Basic) and variable.binding.free_symbols \
-            else None
+        bound = isinstance(variable.binding, se.Basic) and (
+            variable.binding.free_symbols or symbolic.has_kept_call(variable.binding))
+        binding = variable.binding if bound else None
         value = defaults.get(symbolic.var(variable.name), float("nan"))
         if value != value:
             value = evaluate(variable.start, defaults, 0.0)
@@ -547,10 +616,14 @@ def _homotopy(equations, init_rows, columns) -> Homotopy | None:
 
 
 def _asserts(reduced):
-    asserts = reduced.flat.asserts
+    """The asserts that stop a run (a `warning` level does not), over the unknowns left; checked on
+    the solution after the initialization, so initial() and terminal() are false in them."""
+    asserts = [a for a in reduced.flat.asserts if a.level != "warning"]
     mapping = alias_mapping(reduced) if asserts else {}
+    after = {symbolic.function("initial")(): se.Integer(0), symbolic.function("terminal")(): se.Integer(0)}
     for a in asserts:
-        yield Assert(substitute(a.condition, mapping), a.message, str(a.span) if a.span else "")
+        yield Assert(substitute(a.condition, mapping).xreplace(after), str(a.message),
+                     str(a.span) if a.span else "", message_parts(a.message, mapping))
 
 
 def _constant_in_solved(jac: Jacobian, differential: set, known: set) -> bool:
@@ -663,13 +736,16 @@ def _decode_operator(node, args):
 _EXPRESSIONS = {"Unknown": {"start"}, "Parameter": {"binding"}, "HeldRelation": {"expression"},
                 "Equation": {"residual"}, "Assignment": {"value"}, "Assert": {"condition"},
                 "Indicator": {"expression"}, "TimeEvent": {"instant", "interval"}, "Action": {"value"},
-                "WhenBranch": {"condition"}, "Output": {"value"}}
+                "WhenBranch": {"condition"}, "Output": {"value"}, "Formatted": {"value"},
+                "Delay": {"expression", "delay", "max_delay"}}
 """Per IR class: its fields that hold one expression (or None)."""
 _EXPRESSION_TUPLES = {"y_values", "yp_values", "values"}
 _CLASSES = {cls.__name__: cls for cls in (SolveIR, Unknown, Parameter, Discrete, HeldRelation, Input, Equation,
                                           Jacobian, ParameterJacobian, Block, Assignment, StateSetIR, Assert,
                                           Initialization, Homotopy, Indicator, TimeEvent, Action, WhenBranch,
-                                          Output)}
+                                          Output, Formatted, KeptCall, Delay, FlatFunction, FunctionVariable, Span)}
+_CLASSES.update({f"ast.{name}": cls for name, cls in vars(ast).items()
+                 if isinstance(cls, type) and issubclass(cls, ast.Node)})  # the statements of `functions`
 _TYPE_NAMES = {cls: name for name, cls in _CLASSES.items()}
 
 
@@ -723,7 +799,13 @@ def _decode(value, name: str = ""):
         return cls(**kwargs)
     if isinstance(value, list):
         return tuple(_decode(v) for v in value)
+    if isinstance(value, dict) and value and value.keys() <= _TREE_KEYS:  # an expression among other values
+        return decode_expression(value)
     return value
+
+
+_TREE_KEYS = {"o", "a", "n", "s", "i", "f", "q", "c"}
+"""The keys of an expression tree (`encode_expression`)."""
 
 
 # ---------------------------------------------------------------- pretty

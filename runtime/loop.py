@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from . import delay
 from .base import EVENT_TOL, locate_events
 from .events import EventError, EventHandler
 from .initialization import InitializationError
@@ -49,6 +50,8 @@ class Run:
         self.totals: dict[str, int] = {}
         self.time_event: tuple[float, str] | None = None
         self.zero_sides: tuple[DAESystem, np.ndarray] | None = None  # see `_zero_sides`
+        system, yp0 = self._start_selection(system, t0, y0, yp0)
+        self.system = system
         self.solver = make_solver(system, t0, y0, yp0, self._bound(t0), self.p)
         self.handler = EventHandler(system, t0, t1, y0, yp0, self.p, u)
         self.g_old = self._indicators(t0, y0, yp0)
@@ -60,6 +63,24 @@ class Run:
         self.refining = False  # the solver runs up to a located crossing (see `_refine`)
         self.event_seconds = 0.0
         self.projection: AlgebraicProjection | None = None  # kept while system and p stay (`_projection`)
+        delay.record(system, t0, y0, yp0, self.p, u(t0))
+
+    def _start_selection(self, system: DAESystem, t0, y0, yp0) -> tuple[DAESystem, np.ndarray]:
+        """The state sets' choice checked at the consistent start point, before the first step.
+
+        The compiler chooses at the start values, before initialization; the consistent point
+        can make that choice singular (the car axis: at t = 0 the road constraint does not
+        involve yl, so yl must stay a state), and no step would ever be accepted to switch
+        after. A new state w gets y'[w] = y[der(w)], the value its dummy relation holds.
+        """
+        switched = self.selection.check(system, t0, y0, yp0, self.p, self.u(t0))
+        if switched is None:
+            return system, yp0
+        yp0 = np.array(yp0, float)
+        for state_set, dummies in zip(switched.state_sets, switched.selection):
+            states = state_set.pairs[~np.asarray(dummies, bool)]
+            yp0[states[:, 0]] = np.asarray(y0, float)[states[:, 1]]
+        return switched, yp0
 
     def _bound(self, t: float) -> float:
         """The solver's t_bound: t1, or the float just before the next time event.
@@ -161,6 +182,7 @@ class Run:
             self.t_stopped = t_fail
             return "failed", text
         self._record(dense, t_end)
+        delay.record_step(self.system, dense, solver.t_old, t_end, self.p, self.u)
         if crossing is not None:
             y, yp = self._consistent(dense)(t_end)
             self.switched = crossing[2]
@@ -297,6 +319,8 @@ class Run:
         y, yp, p, message = self.handler.handle(t, y, yp, self.p, cause)
         self.p = p
         self.recorder.overwrite_last(t, y, yp, p)
+        if t >= self.t1:
+            self.recorder.record_point(t, y, yp, p)
         if message is not None:
             self.t_stopped = float(t)
             return "terminated", f"terminate at t={t:.10g}: {message}"
@@ -307,7 +331,10 @@ class Run:
     def _restart(self, system: DAESystem, t, y, yp) -> None:
         self._accumulate_stats()
         self.refined = False
+        if system is not self.system and system.delays is not None and self.system.delays is not None:
+            system.delays.adopt(self.system.delays)
         self.system = system
+        delay.record(system, t, y, yp, self.p, self.u(t))  # the right limit of an event
         self.solver = self.make_solver(system, t, y, yp, self._bound(t), self.p) if t < self.t1 else self.solver
         if t >= self.t1:
             self.solver.status = "finished"
@@ -359,6 +386,9 @@ class Run:
             lo, hi, index = (lo, mid, found) if found is not None else (mid, hi, index)
         info = system.asserts[index] if index < len(system.asserts) else None
         text = info.message if info else f"assert {index}"
+        if info is not None and info.text is not None:  # String(x) in the message: the values at hi
+            y, yp = dense(hi)
+            text = info.text(hi, y, yp, self.p, self.u(hi))
         where = f" ({info.location})" if info and info.location else ""
         return hi, f"error[ER003]: assertion failed at t={hi:.10g}: {text}{where}"
 
