@@ -49,7 +49,6 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI027 | a connector component declared `parameter` or `constant` (MLS §9.3) |
 | EI028 | `time` used in a connector or record (MLS §3.6.7) |
 | EI029 | one element modified twice in a modification (MLS §7.2.4) |
-| EI030 | a component of the class of an enclosing instance (an infinite model) |
 | EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |
@@ -64,7 +63,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF020 | a connector class with unequal numbers of flow and potential variables (MLS §9.3.1) |
 | EF021 | a `connect` argument nested deeper than `m.c` (MLS §9.1) |
 | EF022 | a causal, constant or parameter variable connected to one that is not (MLS §9.3) |
-| EF023 | a constant bound to a non-constant, or a parameter to a non-parameter expression (MLS §3.8) |
+| EF023 | a constant bound to a parameter (MLS §3.8; bindings of `time` or of variables are EI013) |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
 | EF103 | an index out of range |
@@ -765,10 +764,8 @@ class Flattener:
     # ------------------------------------------------------------ checks and extras
 
     def _check_binding_variability(self) -> None:
-        """EF023 (MLS §3.8): a constant's binding uses only constants, a parameter's only parameters and constants.
-
-        Function calls are covered too: a call is a parameter expression only when its arguments are.
-        """
+        """EF023 (MLS §3.8): a constant's binding uses only constants (a function call counts as
+        its arguments). A binding of `time` or of variables is EI013 (`_check_parameter_bindings`)."""
         allowed = {Variability.CONSTANT: (Variability.CONSTANT,),
                    Variability.PARAMETER: (Variability.CONSTANT, Variability.PARAMETER)}
         for variable in self.variables.values():
@@ -777,8 +774,9 @@ class Flattener:
             for symbol in sorted(_binding_symbols(variable.binding), key=lambda s: s.name):
                 used = self.variables.get(symbol.name)
                 kind = used.variability.value if used is not None else "time" if symbol.name == "time" else None
-                if kind is not None and (used is None or used.variability not in allowed[variable.variability]):
-                    what = "`time`" if used is None else f"`{used.name}`, a {kind} variable"
+                if used is not None and used.variability == Variability.PARAMETER \
+                        and variable.variability == Variability.CONSTANT:
+                    what = f"`{used.name}`, a {kind}"
                     self.error("EF023", f"the {variable.variability.value} `{variable.name}` is bound to an "
                                f"expression of {what} (MLS §3.8)", variable.span,
                                *((Note(f"`{used.name}` is declared here", used.span),) if used else ()))

@@ -445,7 +445,6 @@ class Instantiator:
         """Instance of declaration `comp` inside `node`, with merged modifications and evaluated sizes."""
         path = f"{node.path}.{comp.name}" if node.path else comp.name
         type_cls, base, type_mods, type_prefix, type_dims = self._declared_type(comp, owner)
-        self._check_not_recursive(node, comp, base)
         if comp.protected or any(e.protected for e in via):
             self._check_protected_modifier(node, comp)
         mods = [node.mod.children.get(comp.name)]
@@ -478,19 +477,6 @@ class Instantiator:
             array.elements[index] = element
             self.nodes[element_path] = element
         return array
-
-    def _check_not_recursive(self, node: Instance, comp: ast.Component, base: ClassRef) -> None:
-        """EI030: a component whose class is that of an enclosing instance would make an infinite model."""
-        if base.cdef is None:
-            return
-        outer: Instance | None = node
-        while outer is not None:
-            if outer.cls.cdef is base.cdef:
-                where = f"`{outer.path}`" if outer.path else "the model"
-                raise StructuralError("EI030", f"`{comp.name}` is an instance of `{base.full_name}`, the class of "
-                                      f"{where} that contains it: the instance tree would be infinite "
-                                      "(MLS §5.6)", comp.span)
-            outer = self.nodes.get(outer.parent) if outer.parent is not None else None
 
     def _check_protected_modifier(self, node: Instance, comp: ast.Component) -> None:
         """MLS §4.1: a protected element cannot be modified by the declaration of its enclosing component."""

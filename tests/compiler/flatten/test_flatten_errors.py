@@ -42,8 +42,9 @@ def test_expected_errors_are_reported(path):
 def test_every_error_code_has_a_fixture():
     documented = set(re.findall(r"\| (E[NIF]\d{3}) \|", flatten_module.__doc__))
     covered = {code for path in FILES for code, _ in expected_errors(path)}
-    # EN004/EN005 are errors in library files (test_libraries.py writes such libraries)
-    assert documented - covered <= {"EF101", "EN004", "EN005"}, f"codes without a fixture: {sorted(documented - covered)}"
+    # EN004/EN005 are errors in library files (test_libraries.py writes such libraries); EI014 needs a
+    # nesting of inlined calls too large for a fixture (tests/robust/test_deep_expressions.py builds one)
+    assert documented - covered <= {"EF101", "EI014", "EN004", "EN005"}, f"codes without a fixture: {sorted(documented - covered)}"
 
 
 def test_unknown_name_suggests_the_closest_library_name():
