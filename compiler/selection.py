@@ -46,7 +46,8 @@ def _default(modules: list[ast.Module], world: ClassWorld) -> ClassRef:
             return candidates[0]
         if candidates:
             break
-    cycle = next((d for d in (extends_cycle(c, world) for c in candidates) if d is not None), None)
+    cycle = next((d for d in (extends_cycle(c, world) for c in candidates or world.module_classes)
+                  if d is not None), None)
     if cycle is not None:  # a broken class makes the choice moot: report it whichever model was meant
         raise CompileError([cycle])
     raise _no_default(modules, world, candidates)

@@ -53,7 +53,7 @@ def find_class_file(folder: Path, name: str) -> ClassFile | None:
     """Class `name` of `folder` (a root or a package folder): `name.mph|.mo` or `name/package.mph|.mo`."""
     for suffix in EXTENSIONS:
         candidate = folder / f"{name}{suffix}"
-        if candidate.is_file():
+        if _is_file(candidate):
             return ClassFile(candidate)
     package = package_file(folder / name)
     return ClassFile(package, folder / name) if package is not None else None
