@@ -183,10 +183,15 @@ class StateSetIR:
     pairs: tuple
     """(y index of w, y index of der(w)) per pair."""
     levels: tuple
+    """Per level of the selection: the rows of `equations` whose Jacobian decides (len(rows) dummies)."""
     candidates: tuple
+    """Pair indices of the level-1 candidates."""
     below: tuple
+    """Per pair (w, der(w)): the index of the pair (v, w) with der(v) = w, or -1."""
     rank: tuple
+    """Per pair: its class (stateSelect tier, derivative order, priority); lower classes become dummies first."""
     dummies: tuple
+    """Pair indices chosen as dummies at the start values."""
 
 
 @dataclass(frozen=True)
