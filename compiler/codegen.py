@@ -33,7 +33,9 @@ from ..lang.diagnostics import error
 from . import solveir, symbolic
 from . import symengine_api as api
 from .compiled import CompiledModel, load_source
+from .delaygen import delay_calls, delay_source
 from .eventcode import event_source
+from .funcgen import function_source
 from .pycode import PRELUDE, Printer, UnsupportedExpression
 from .vectorize import ARRAYS_LINE, GatheredLeaves, IndexTable, group_by_shape, group_statement, needs_errstate
 from .structure.explicit import solver_system
@@ -112,10 +114,13 @@ def print_python(ir: solveir.SolveIR) -> str:
     """The generated module of `ir` (see module docstring)."""
     names = names_of(ir)
     offset = relation_offset(ir)
-    printer = Printer(names, frozen={r.expression: f"p[{offset + k}]" for k, r in enumerate(ir.relations)})
+    functions, calls = function_source(ir.functions, ir.calls)
+    calls.update(delay_calls(ir))
+    printer = Printer(names, calls, frozen={r.expression: f"p[{offset + k}]" for k, r in enumerate(ir.relations)})
     try:
         parts = [
             PRELUDE + "import json\n",
+            functions,
             _function("residual", [eq.residual for eq in ir.equations], printer),
             _jacobian_function("jacobian", ir.jacobian, len(ir.unknowns), printer),
             _function("outputs", [output.value for output in ir.outputs], printer),
@@ -125,8 +130,9 @@ def print_python(ir: solveir.SolveIR) -> str:
             _refine_function(ir, printer),
             _param_update_function(ir, printer),
             _parameter_jacobian_source(ir, printer),
-            event_source(ir, names, _function),
-            _relation_values_function(ir, names),
+            event_source(ir, names, _function, calls),
+            _relation_values_function(ir, names, calls),
+            delay_source(ir, names, _function, printer),
             _metadata(ir),
             MAKE_SYSTEM,
         ]
@@ -135,13 +141,14 @@ def print_python(ir: solveir.SolveIR) -> str:
     return "\n\n".join(parts)
 
 
-def _relation_values_function(ir: solveir.SolveIR, names: Names) -> str:
+def _relation_values_function(ir: solveir.SolveIR, names: Names, kept: dict) -> str:
     """`relation_values(t, y, yp, p, u, initial=False)`: the values (1.0 or 0.0) of the held relations
-    and `initial()` calls at a point; the runtime passes initial=True during the initialization."""
+    and `initial()` calls at a point; the runtime passes initial=True during the initialization.
+    `kept`: the printer's calls of kept functions (`funcgen.function_source`)."""
     frozen = [r.expression for r in ir.relations]
-    calls = {r: "initial" for r in frozen if api.is_call(r)}  # printed `(initial > 0.5)`
+    calls = {r: "initial" for r in frozen if api.is_call(r, "initial")}  # printed `(initial > 0.5)`
     values = [r if r in calls else se.Piecewise((1.0, r), (0.0, True)) for r in frozen]
-    source = _function("relation_values", values, Printer(names, frozen=calls))
+    source = _function("relation_values", values, Printer(names, kept, frozen=calls))
     return source.replace("def relation_values(t, y, yp, p, u):", "def relation_values(t, y, yp, p, u, initial=False):")
 
 
@@ -439,7 +446,7 @@ def make_system(source=""):
         experiment=dict(meta["experiment"]), state_sets=state_sets,
         event_indicators=[EventIndicator(d, loc) for d, loc in INDICATOR_INFO],
         indicators=indicators if INDICATOR_INFO else None,
-        asserts=[AssertInfo(m, loc) for m, loc in ASSERT_INFO],
+        asserts=[AssertInfo(m, loc, kind, text) for (m, loc, kind), text in zip(ASSERT_INFO, ASSERT_TEXTS)],
         assert_values=assert_values if ASSERT_INFO else None,
         when_conditions=when_conditions if WHEN_INFO else None, when_actions=list(WHEN_ACTIONS),
         when_info=list(WHEN_INFO), next_time_event=next_time_event, discrete=tuple(meta["discrete"]),
@@ -451,6 +458,7 @@ def make_system(source=""):
             init_param_jacobian, SparsityPattern(np.array(INIT_PARAM_JACOBIAN_PATTERN[0], dtype=np.int64),
                                                  np.array(INIT_PARAM_JACOBIAN_PATTERN[1], dtype=np.int64),
                                                  (n_init, len(p)))),
+        delays=DELAYS, delay_values=delay_values, delay_limit=delay_limit,
     )
     simplified = None
     if simplified_residual is not None:  # the model has homotopy(): its simplified system, same layout

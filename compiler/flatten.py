@@ -21,6 +21,10 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EN001 | unknown name (with closest-name suggestions) |
 | EN002 | unknown function, or a call of something that is not a function |
 | EN003 | a class used as a value, or a package element that is not a constant |
+| EN004 | a library file that does not define exactly the class its name promises (MLS §13.4) |
+| EN005 | a library file whose `within` does not name the package of its folder (MLS §13.4) |
+| EN006 | a protected element used from outside its class (MLS §4.1) |
+| EN007 | a lookup the rules forbid: through a partial or non-package class, an import conflict or an import from a non-package (MLS §5.3.2, §13.2.1) |
 | EI001 | `extends` cycle (the chain is shown), or a cycle of short classes |
 | EI002 | modification of a `final` element |
 | EI003 | a non-parameter where a value must be known while flattening (sizes, `for` ranges, `if` on parameters, subscripts) |
@@ -30,7 +34,22 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI007 | a parameter without a value where its value is needed |
 | EI008 | a binding whose array shape does not match the declaration |
 | EI009 | a modifier naming an element or attribute that does not exist |
-| EF001 | no model, or several candidate models and no `-m` |
+| EI010 | a class containing itself, directly or through other components (the chain is shown) |
+| EI011 | components nested deeper than the limit (`lang/limits.py`) |
+| EI012 | an array, range or model with more elements than the limit |
+| EI013 | a parameter or constant bound to an expression of `time` or of variables |
+| EI014 | a function call whose inlined value is nested deeper or is larger than the limits (`lang/limits.py`) |
+| EI020 | an element named `Real`, `Integer`, `Boolean` or `String` (MLS §4.8) |
+| EI021 | a rule of connectors, records, packages or blocks broken (MLS §4.6) |
+| EI022 | a base class of a kind the class may not extend (MLS §7.1.3) |
+| EI023 | a predefined-type, array or prefixed base combined with other elements (MLS §4.5.2) |
+| EI024 | a double declaration, or a component named as its type (MLS §4.2, §7.3) |
+| EI025 | an instance of a partial class, or a partial model simulated (MLS §4.4.2) |
+| EI026 | a type prefix not allowed on the component (MLS §4.4.2.2) |
+| EI027 | a connector component declared `parameter` or `constant` (MLS §9.3) |
+| EI028 | `time` used in a connector or record (MLS §3.6.7) |
+| EI029 | one element modified twice in a modification (MLS §7.2.4) |
+| EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |
 | EF004 | an input of a component without a source |
@@ -40,48 +59,66 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF008 | the two sides of an equation have different shapes |
 | EF009 | the model is not balanced (equations against unknowns) |
 | EF010 | a component breaking the local balance rule (reported with EF009) |
+| EF011 | an experiment setting that cannot be simulated (StopTime before StartTime, Interval <= 0, too many output points) |
+| EF020 | a connector class with unequal numbers of flow and potential variables (MLS §9.3.1) |
+| EF021 | a `connect` argument nested deeper than `m.c` (MLS §9.1) |
+| EF022 | a causal, constant or parameter variable connected to one that is not (MLS §9.3) |
+| EF023 | a constant bound to a parameter (MLS §3.8; bindings of `time` or of variables are EI013) |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
 | EF103 | an index out of range |
 | EF104 | a connector or component used where a value is expected |
 | EF105 | a wrong call of a user function |
+| EF106 | array sizes that do not match (operands, constructor elements, an implicit `for` range) |
+| EF107 | a construct a function may not contain (MLS 12.2): `der`, `when`, `time`, assigning an input, ... |
+| EF108 | a condition (`if`, `while`, `assert`, `when`) that is not a Boolean scalar, or a `for` range that is no vector |
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 
 import numpy as np
 import symengine as se
 
 from ..lang import ast
 from ..lang.memory import gc_paused
-from ..lang.diagnostics import CompileError, Diagnostic, Note
+from ..lang.diagnostics import CompileError, Diagnostic, Note, printable
 from ..lang.source import Span
-from . import symbolic
+from . import arrays, astutil, experiment, restrictions, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
-from .flat import FlatAssert, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Variability
-from .functions import call_function
+from .flat import (
+    FlatAssert, FlatDelay, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Sources, Variability,
+)
+from .algorithms import flatten_algorithm
+from .funcbody import FunctionTable
+from .functions import call_function, call_outputs
 from .instantiate import (
     ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate, pick_element,
 )
 from .lookup import ClassRef, ClassWorld, closest
+from .selection import choose_model
 
 
 def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | None = None,
-            check_balance: bool = True) -> FlatModel:
+            check_balance: bool = True, modifiers: dict[str, float] | None = None) -> FlatModel:
     """Flatten model `model_name` (dotted, e.g. `Circuits.RC`) of the given parsed file(s).
 
     `libs` are extra library roots (`--lib DIR`), searched before `MPHPATH`
     and the bundled library. With `check_balance`, an unbalanced model raises
-    EF009/EF010. Raises `CompileError` with all collected diagnostics.
+    EF009/EF010. `modifiers` ({"N": 2000}) modify the model as `Model(N = 2000)`.
+    Raises `CompileError` with all collected diagnostics.
     """
     modules = [module_or_modules] if isinstance(module_or_modules, ast.Module) else list(module_or_modules)
     with gc_paused():
         world = ClassWorld(modules, libs)
         cls = choose_model(modules, world, model_name)
-        tree = instantiate(cls, world, raise_errors=False)
+        tree = instantiate(cls, world, raise_errors=False, modifiers=modifiers)
+        tree.builder.errors += restrictions.connector_problems(tree)
         flat = Flattener(tree, world).run()
+        flat = replace(flat, sources=Sources(dict(world.files), dict(world.top_files),
+                                             tuple(str(r) for r in world.roots)))
         if check_balance:
             from .balance import check_balance as check
 
@@ -89,47 +126,23 @@ def flatten(module_or_modules, model_name: str | None = None, libs: list[str] | 
     return flat
 
 
-def choose_model(modules: list[ast.Module], world: ClassWorld, model_name: str | None) -> ClassRef:
-    """The class to flatten: `model_name`, else the only non-partial model in the files (EF001)."""
-    if model_name:
-        return world.resolve_class(tuple(model_name.split(".")), None)
-    candidates: list[ClassRef] = []
-    for module in modules:
-        for cdef in module.classes:
-            _collect_models(world.top[cdef.name] if cdef.name in world.top else None, world, candidates)
-    if len(candidates) == 1:
-        return candidates[0]
-    names = ", ".join(f"`{c.full_name}`" for c in candidates) or "none"
-    span = modules[0].span if modules else None
-    raise CompileError([Diagnostic(
-        "EF001", "cannot choose the model to flatten: " +
-        ("no non-partial model in the file" if not candidates else f"several candidates: {names}"),
-        span, (Note("pick one with -m NAME"),) if candidates else ())])
+class Scope:
+    """Where an expression is converted: instance path, lexical class, `for` indices, and in an
+    algorithm the values assigned so far (`env`: leaf Instance -> value, or None for its symbol)."""
 
+    __slots__ = ("path", "lexical", "loop", "env")
 
-def _collect_models(cls: ClassRef | None, world: ClassWorld, out: list[ClassRef]) -> None:
-    if cls is None or cls.cdef is None:
-        return
-    if cls.cdef.restriction == "model" and not cls.cdef.partial:
-        out.append(cls)
-    elif cls.cdef.restriction == "package":
-        for element in cls.elements():
-            if isinstance(element, ast.ClassDef):
-                _collect_models(world.nested(cls, element), world, out)
-
-
-class _Scope:
-    """Where an expression is converted: instance path, lexical class, `for` indices."""
-
-    __slots__ = ("path", "lexical", "loop")
-
-    def __init__(self, path: str, lexical: ClassRef | None, loop: dict | None = None) -> None:
+    def __init__(self, path: str, lexical: ClassRef | None, loop: dict | None = None, env=None) -> None:
         self.path = path
         self.lexical = lexical
         self.loop = loop or {}
+        self.env = env
 
-    def with_index(self, name: str, value) -> "_Scope":
-        return _Scope(self.path, self.lexical, {**self.loop, name: value})
+    def with_index(self, name: str, value) -> "Scope":
+        return Scope(self.path, self.lexical, {**self.loop, name: value}, self.env)
+
+    def with_env(self, env) -> "Scope":
+        return Scope(self.path, self.lexical, self.loop, env)
 
 
 class Flattener:
@@ -144,7 +157,9 @@ class Flattener:
         self.initial: list[FlatEquation] = []
         self.whens: list[FlatWhen] = []
         self.asserts: list[FlatAssert] = []
-        self.functions: dict = {}
+        self.kept = FunctionTable()
+        """User functions kept as code and their call signatures."""
+        self.delays: list[FlatDelay] = []
         self.connects: list[ConnectRecord] = []
         self.interfaces: list[tuple[Instance, str]] = []
         """(connector or input, path of the component where a connect to it would be written)."""
@@ -163,17 +178,21 @@ class Flattener:
         result = resolve_connections(self.connects, self.interfaces)
         self.errors += result.errors
         self.equations += result.equations
+        self.asserts += result.asserts
         self._check_inputs(result.unsourced_inputs)
+        self._check_binding_variability()
         self._mark_when_targets()
+        self._check_parameter_bindings()
+        settings = self._experiment(root.cls)
         self.errors = self.builder.errors + self.errors
         if self.errors:
             raise CompileError(sorted(_unique(self.errors), key=_location))
-        experiment = self._experiment(root.cls)
         structural = {name: what for name, what in self.builder.evaluated.items() if name in self.variables}
         return FlatModel(
             name=root.cls.full_name, variables=self.variables, equations=tuple(self.equations),
             initial_equations=tuple(self.initial), whens=tuple(self.whens), asserts=tuple(self.asserts),
-            functions=self.functions, experiment=experiment,
+            functions=self.kept.functions, function_calls=self.kept.calls, delays=tuple(self.delays),
+            experiment=settings,
             description=root.cls.cdef.description if root.cls.cdef else "", span=root.cls.cdef.span,
             structural=structural,
         )
@@ -233,8 +252,11 @@ class Flattener:
         needed a subscript, a size or an array falls back to the AST walk.
         """
         info = self.tree.class_info(node.cls)
-        for section, _owner in info.algorithms:
-            self.error("EF007", "algorithm sections are only supported inside functions", section.span)
+        self._equation_sections(node, info)
+        for section, owner in info.algorithms:
+            self.guarded(lambda s=section, o=owner: flatten_algorithm(self, s, Scope(node.path, o), o))
+
+    def _equation_sections(self, node: Instance, info) -> None:
         template = self._templates.get(id(node.cls))
         if template is not None and node.path:
             equations, initial = template.instantiate(node.path)
@@ -244,7 +266,7 @@ class Flattener:
         marks = (len(self.equations), len(self.initial), len(self.errors), len(self.builder.errors))
         self._structural_use = False
         for section, owner in info.equations:
-            scope = _Scope(node.path, owner)
+            scope = Scope(node.path, owner)
             for equation in section.equations:
                 self.guarded(lambda e=equation, s=scope, i=section.initial: self._equation(e, s, i))
         clean = marks[2:] == (len(self.errors), len(self.builder.errors)) and not self._structural_use
@@ -266,6 +288,9 @@ class Flattener:
         variability = _variability(leaf)
         binding = self._binding(leaf) if mod.binding is not None else None
         is_fixed_kind = variability in (Variability.PARAMETER, Variability.CONSTANT)
+        if isinstance(binding, str) and not (is_fixed_kind and leaf.cls.name == "String"):
+            self._string_binding(leaf, binding)
+            binding = None
         decl = leaf.decl
         self.variables[leaf.path] = FlatVariable(
             name=leaf.path, type_name=leaf.cls.name, variability=variability, causality=leaf.causality,
@@ -279,6 +304,22 @@ class Flattener:
         )
         if binding is not None and not is_fixed_kind:
             self._binding_equation(leaf, binding)
+
+    def _string_binding(self, leaf: Instance, text: str) -> None:
+        """EF101: a string bound to a number, or to a String variable that is not a parameter
+        (only String parameters and constants have a use: descriptions, file names)."""
+        shown = printable(text if len(text) <= 40 else text[:37] + "...")
+        span = leaf.mod.binding.expr.span or leaf.span
+        if (span, "string") in self._error_keys:
+            return  # one message per declaration, not per element of an array
+        self._error_keys.add((span, "string"))
+        name = leaf.path.rsplit("[", 1)[0] if leaf.path.endswith("]") else leaf.path
+        if leaf.cls.name != "String":
+            self.error("EF101", f"`{name}` is {_article(leaf.cls.name)} {leaf.cls.name}, but it is bound to "
+                       f"the string \"{shown}\"", span)
+        else:
+            self.error("EF101", f"the String `{leaf.path}` must be a parameter or a constant to have a value",
+                       leaf.span)
 
     def _attribute(self, leaf: Instance, name: str):
         bound = leaf.mod.children[name].binding
@@ -304,8 +345,8 @@ class Flattener:
             return symbolic.number(expr.value) if expr.is_integer else se.Float(float(expr.value))
         if isinstance(expr, ast.String):
             return expr.value
-        value = self.convert(expr, _Scope(bound.scope, bound.lexical))
-        return pick_element(value, bound.index, expr.span)
+        value = self.convert(expr, Scope(bound.scope, bound.lexical))
+        return pick_element(value, bound.index, expr.span, bound.shape)
 
     def _binding_equation(self, leaf: Instance, value) -> None:
         if isinstance(value, np.ndarray):
@@ -319,7 +360,7 @@ class Flattener:
 
     # ------------------------------------------------------------ expressions
 
-    def convert(self, expr: ast.Expr, scope: _Scope):
+    def convert(self, expr: ast.Expr, scope: Scope):
         """Symbolic value of `expr`: variables as symbols, package constants and loop indices as numbers."""
         def index_value(sub, end):
             self._structural_use = True
@@ -327,10 +368,12 @@ class Flattener:
 
         def resolve(ref: ast.ComponentRef):
             target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value)
-            return self._value(target, ref)
+            return self._value(target, ref, scope.env)
 
         def call(node: ast.Call, args, named):
-            return call_function(self.builder, node, args, named, scope.lexical, kept=self.functions)
+            if not node.func.is_global and node.func.dotted == "delay":
+                return self._delay(node, args)
+            return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept)
 
         def structural(node):
             self._structural_use = True
@@ -338,24 +381,42 @@ class Flattener:
 
         return symbolic.to_symbolic(expr, resolve, call=call, is_constant=self._is_constant, structural=structural)
 
-    def _value(self, target, ref: ast.ComponentRef):
+    def _value(self, target, ref: ast.ComponentRef, env=None):
         if isinstance(target, Instance):
             if target.is_array:
                 self._structural_use = True
                 out = np.empty(target.dims, dtype=object)
                 for index, element in target.elements.items():
-                    out[tuple(i - 1 for i in index)] = self._value(element, ref)
+                    out[tuple(i - 1 for i in index)] = self._value(element, ref, env)
                 return out
             if not target.cls.is_builtin:
                 raise StructuralError("EF104", f"`{target.path}` is a {target.kind}, not a value", ref.span)
-            return symbolic.var(target.path)
+            if target.cls.name == "String":  # known while flattening (SPEC 1.2: parameters only)
+                return self.builder.leaf_value(target, ref, "a String")
+            assigned = env(target) if env is not None else None
+            return symbolic.var(target.path) if assigned is None else assigned
         if isinstance(target, np.ndarray):
-            return symbolic._elementwise(lambda t: self._value(t, ref), target)
+            return symbolic._elementwise(lambda t: self._value(t, ref, env), target)
         if isinstance(target, (int, float)):
             return symbolic.number(target)
         if isinstance(target, se.Basic):
             return target
         return self.builder.value_of_target(target, ref, "a constant")
+
+    def _delay(self, node: ast.Call, args: list):
+        """`delay(e, d[, dmax])`: the application `delay(k, d, time)` of the k-th delayed expression (MLS 3.7.4.1)."""
+        if len(args) not in (2, 3) or any(isinstance(a, (np.ndarray, str)) for a in args):
+            raise StructuralError("EF105", "`delay` takes a scalar expression, a delay and optionally the "
+                                  "largest delay: delay(e, d) or delay(e, d, dmax)", node.span)
+        expression, delay = symbolic.as_number(args[0]), symbolic.as_number(args[1])
+        largest = symbolic.as_number(args[2]) if len(args) == 3 else delay
+        if not all(self._is_constant(s) for s in largest.free_symbols):
+            raise StructuralError("EF105", "the largest delay of `delay(e, d, dmax)` must be a parameter "
+                                  "expression (give dmax for a varying delay)", node.span)
+        self.delays.append(FlatDelay(expression, delay, largest, node.span))
+        self._structural_use = True  # each instance has delays of its own: no equation template
+        # `time` as an argument: the value varies with time, though no unknown of now enters it
+        return symbolic.function("delay")(se.Integer(len(self.delays) - 1), delay, symbolic.TIME)
 
     def _is_constant(self, symbol) -> bool:
         node = self.tree.nodes.get(symbol.name)
@@ -363,7 +424,7 @@ class Flattener:
 
     # ------------------------------------------------------------ equations
 
-    def _equation(self, eq, scope: _Scope, initial: bool, sink: list | None = None) -> None:
+    def _equation(self, eq, scope: Scope, initial: bool, sink: list | None = None) -> None:
         """Expand one equation into `sink` (default: the model's equations or initial equations)."""
         target = sink if sink is not None else (self.initial if initial else self.equations)
         kind = OriginKind.INITIAL if initial else OriginKind.COMPONENT
@@ -387,33 +448,79 @@ class Flattener:
         elif isinstance(eq, ast.CallEquation):
             self._call_equation(eq, scope)
 
-    def _simple(self, eq: ast.SimpleEquation, scope: _Scope, target: list, kind: OriginKind) -> None:
+    def _simple(self, eq: ast.SimpleEquation, scope: Scope, target: list, kind: OriginKind) -> None:
+        if isinstance(eq.lhs, ast.OutputTuple):
+            self._multi_output(eq, scope, target, kind)
+            return
         lhs, rhs = self.convert(eq.lhs, scope), self.convert(eq.rhs, scope)
         origin = Origin(kind, scope.path)
         for left, right in _pairs(lhs, rhs, eq.span):
             left, right = symbolic.as_number(left), symbolic.as_number(right)
             target.append(FlatEquation(left - right, origin, eq.span, f"{left} = {right}", lhs=left, rhs=right))
 
-    def _for(self, eq, scope: _Scope, body_action) -> None:
+    def _multi_output(self, eq: ast.SimpleEquation, scope: Scope, target: list, kind: OriginKind) -> None:
+        """`(a, , c) = f(x)`: each listed output of the call equals its slot (MLS 8.3.1)."""
+        outputs = self.call_outputs(eq.rhs, scope, len(eq.lhs.elements), eq.span)
+        origin = Origin(kind, scope.path)
+        for slot, value in zip(eq.lhs.elements, outputs):
+            if slot is None:
+                continue
+            for left, right in _pairs(self.convert(slot, scope), value, eq.span):
+                left, right = symbolic.as_number(left), symbolic.as_number(right)
+                target.append(FlatEquation(left - right, origin, eq.span, f"{left} = {right}", lhs=left, rhs=right))
+
+    def call_outputs(self, node, scope: Scope, wanted: int, span) -> list:
+        """The first `wanted` outputs of user-function call `node` (the right side of `(a, b) = f(x)`)."""
+        if not isinstance(node, ast.Call) or (not node.func.is_global and node.func.dotted in symbolic.BUILTIN_NAMES):
+            raise StructuralError("EF105", "the right side of `(a, b) = ...` must be a call of a user function "
+                                  "with several outputs", span)
+        args = [self.convert(a, scope) for a in node.args]
+        named = {n.name: self.convert(n.value, scope) for n in node.named_args}
+        return call_outputs(self.builder, node, args, named, scope.lexical, kept=self.kept, wanted=wanted)
+
+    def _for(self, eq, scope: Scope, body_action) -> None:
         """Unroll a `for` (several indices nest, the first outermost)."""
-        def unroll(indices, current: _Scope):
+        def unroll(indices, current: Scope):
             if not indices:
                 for inner in eq.body:
                     self.guarded(lambda e=inner, s=current: body_action(e, s))
                 return
             index = indices[0]
             if index.range is None:
-                raise StructuralError("EF007", f"`for {index.name}` needs an explicit range", index.span)
-            values = self.tree.evaluate(index.range, current.path, current.lexical, current.loop,
-                                        f"the range of `for {index.name}`")
+                values = self._implicit_range(index, eq.body, current)
+            else:
+                values = self.tree.evaluate(index.range, current.path, current.lexical, current.loop,
+                                            f"the range of `for {index.name}`")
             if not isinstance(values, np.ndarray):
-                values = np.array([values], dtype=object)
+                raise StructuralError("EF108", f"the range of `for {index.name}` must be a vector, not a scalar",
+                                      index.range.span)
             for value in values.flat:
                 unroll(indices[1:], current.with_index(index.name, value))
 
         unroll(list(eq.indices), scope)
 
-    def _static_condition(self, condition: ast.Expr, scope: _Scope):
+    def _implicit_range(self, index: ast.ForIndex, body, scope: Scope) -> np.ndarray:
+        """`for i loop` ranges over the dimension `i` subscripts in the body (MLS 11.2.2.2); every
+        such dimension must have the same size."""
+        sizes = {}
+        for ref, dimension in astutil.index_uses(body, index.name):
+            try:
+                value = self.convert(ref, scope)
+            except (StructuralError, symbolic.SymbolicError):
+                continue  # it needs other iterators: the other uses decide
+            if isinstance(value, np.ndarray) and value.ndim > dimension:
+                sizes.setdefault(value.shape[dimension], ref)
+        if not sizes:
+            raise StructuralError("EF007", f"`for {index.name}` has no range and `{index.name}` indexes no array "
+                                  "to take one from", index.span)
+        if len(sizes) > 1:
+            listing = ", ".join(f"`{ref.dotted}` ({size})" for size, ref in sizes.items())
+            raise StructuralError("EF106", f"the implicit range of `for {index.name}` is ambiguous: it indexes "
+                                  f"dimensions of different sizes: {listing}", index.span)
+        self._structural_use = True
+        return symbolic.range_values(1, 1, next(iter(sizes)), index.span)
+
+    def _static_condition(self, condition: ast.Expr, scope: Scope):
         """se.true/se.false when the condition is known while flattening, else None."""
         try:
             value = self.tree.evaluate(condition, scope.path, scope.lexical, scope.loop, "this condition")
@@ -424,9 +531,10 @@ class Flattener:
         value = symbolic.as_condition(value, condition.span)
         return value if api.is_boolean_atom(value) else None
 
-    def _if(self, eq: ast.IfEquation, scope: _Scope, initial: bool, target: list, kind, sink) -> None:
+    def _if(self, eq: ast.IfEquation, scope: Scope, initial: bool, target: list, kind, sink) -> None:
         branches = []
         for condition, body in eq.branches:
+            self.check_condition(condition, scope, "if")
             known = self._static_condition(condition, scope)
             if known == se.false:
                 continue
@@ -445,7 +553,7 @@ class Flattener:
             return
         self._dynamic_if(eq, branches, scope, initial, target, kind)
 
-    def _dynamic_if(self, eq, branches, scope: _Scope, initial: bool, target: list, kind) -> None:
+    def _dynamic_if(self, eq, branches, scope: Scope, initial: bool, target: list, kind) -> None:
         """One Piecewise residual per equation position; every branch must have as many (EF005)."""
         collected = []
         for condition, body in branches:
@@ -468,7 +576,7 @@ class Flattener:
 
     # ------------------------------------------------------------ connect, when, calls
 
-    def _connect(self, eq: ast.ConnectEquation, scope: _Scope) -> None:
+    def _connect(self, eq: ast.ConnectEquation, scope: Scope) -> None:
         sides = []
         for ref in (eq.a, eq.b):
             def index_value(sub, end, ref=ref):
@@ -483,7 +591,7 @@ class Flattener:
             text = f"connect({_strip(a.path, scope.path)}, {_strip(b.path, scope.path)})"
             self.connects.append(ConnectRecord(a, b, a_inside, b_inside, scope.path, text, eq.span))
 
-    def _connectors(self, target, ref: ast.ComponentRef, scope: _Scope) -> list[tuple[Instance, bool]]:
+    def _connectors(self, target, ref: ast.ComponentRef, scope: Scope) -> list[tuple[Instance, bool]]:
         """The connector instances a connect side names, each with its inside flag."""
         items = list(target.flat) if isinstance(target, np.ndarray) else [target]
         expanded = []
@@ -498,31 +606,54 @@ class Flattener:
                 raise StructuralError("EF006", f"`{ref.dotted}` is not a connector", ref.span)
             first = self.tree.nodes.get(_join(scope.path, ref.parts[0].name))
             outside = first is not None and first.in_connector
+            if not outside and not self._connector_of_component(item, scope.path):
+                raise StructuralError("EF021", f"`{ref.dotted}` must be a connector of this class or of one of "
+                                      "its components (`c` or `m.c`, MLS §9.1), not one nested deeper",
+                                      ref.span)
             result.append((item, not outside))
         return result
 
-    def _when(self, eq: ast.WhenEquation, scope: _Scope) -> None:
+    def _connector_of_component(self, item: Instance, scope: str) -> bool:
+        """Whether the outermost connector holding `item` belongs to a component directly inside `scope`."""
+        outer = item
+        while outer.parent is not None and self.tree.nodes[outer.parent].in_connector:
+            outer = self.tree.nodes[outer.parent]
+        owner = self.tree.nodes.get(outer.parent) if outer.parent is not None else None
+        return owner is not None and owner.parent == scope
+
+    def _when(self, eq: ast.WhenEquation, scope: Scope) -> None:
         from .flat import WhenAction
         branches = []
         for condition_node, body in eq.branches:
-            condition = self.convert(condition_node, scope)
-            if isinstance(condition, np.ndarray):
-                condition = se.Or(*[symbolic.as_condition(c) for c in condition.flat])
-            else:
-                condition = symbolic.as_condition(condition, condition_node.span) \
-                    if symbolic.function_name(condition) is None else condition
+            conditions = self.when_conditions(condition_node, scope)
             actions: list[WhenAction] = []
             for inner in body:
                 self.guarded(lambda e=inner, a=actions: self._when_body(e, scope, a))
-            branches.append((condition, tuple(actions)))
+            branches += [(condition, tuple(actions)) for condition in conditions]
         self.whens.append(FlatWhen(tuple(branches), scope.path, eq.span))
 
-    def _when_body(self, eq, scope: _Scope, actions: list) -> None:
+    def when_conditions(self, node: ast.Expr, scope: Scope) -> list:
+        """The conditions of a `when` branch: one, or the elements of a vector condition. A vector's
+        branch acts when any element *becomes* true (MLS 8.3.5), so each element is a branch of its
+        own with the same actions; the first that rises acts (the branches of one clause exclude
+        one another)."""
+        self.check_condition(node, scope, "when", vector_ok=True)
+        condition = self.convert(node, scope)
+        if isinstance(condition, np.ndarray):
+            return [symbolic.as_condition(c, node.span) for c in condition.flat]
+        if symbolic.function_name(condition) is None:
+            return [symbolic.as_condition(condition, node.span)]
+        return [condition]
+
+    def _when_body(self, eq, scope: Scope, actions: list) -> None:
         from .flat import WhenAction
         if isinstance(eq, ast.SimpleEquation):
-            targets = self.convert(eq.lhs, scope)
-            values = self.convert(eq.rhs, scope)
-            pairs = _pairs(targets, values, eq.span)
+            if isinstance(eq.lhs, ast.OutputTuple):  # (a, b) = f(x) in a when: each slot assigned
+                outputs = self.call_outputs(eq.rhs, scope, len(eq.lhs.elements), eq.span)
+                pairs = [pair for slot, value in zip(eq.lhs.elements, outputs) if slot is not None
+                         for pair in _pairs(self.convert(slot, scope), value, eq.span)]
+            else:
+                pairs = _pairs(self.convert(eq.lhs, scope), self.convert(eq.rhs, scope), eq.span)
             for target, value in pairs:
                 if not api.is_symbol(target) or target.name not in self.tree.nodes:
                     raise StructuralError("EF007", "the left side of an equation in `when` must be a variable",
@@ -538,7 +669,7 @@ class Flattener:
             what = {ast.ConnectEquation: "`connect`", ast.WhenEquation: "a nested `when`"}.get(type(eq), "this equation")
             raise StructuralError("EF007", f"{what} is not allowed inside `when` (MLS 8.3.5)", eq.span)
 
-    def _when_if(self, eq: ast.IfEquation, scope: _Scope, actions: list) -> None:
+    def _when_if(self, eq: ast.IfEquation, scope: Scope, actions: list) -> None:
         for condition, body in eq.branches:
             known = self._static_condition(condition, scope)
             if known is None:
@@ -550,7 +681,7 @@ class Flattener:
         for inner in eq.else_body:
             self._when_body(inner, scope, actions)
 
-    def _when_call(self, eq: ast.CallEquation, scope: _Scope, actions: list) -> None:
+    def _when_call(self, eq: ast.CallEquation, scope: Scope, actions: list) -> None:
         from .flat import WhenAction
         name = eq.call.func.dotted
         if name == "reinit":
@@ -563,29 +694,93 @@ class Flattener:
             actions.append(WhenAction("reinit", target.name, value, span=eq.span))
         elif name == "terminate":
             message = self.convert(eq.call.args[0], scope) if eq.call.args else ""
-            actions.append(WhenAction("terminate", message=str(message), span=eq.span))
+            actions.append(WhenAction("terminate", message=symbolic.message_value(message), span=eq.span))
         elif name == "assert":
             self._call_equation(eq, scope)
         else:
             raise StructuralError("EF007", f"`{name}(...)` is not allowed inside `when`", eq.span)
 
-    def _call_equation(self, eq: ast.CallEquation, scope: _Scope) -> None:
+    def _call_equation(self, eq: ast.CallEquation, scope: Scope) -> None:
         name = eq.call.func.dotted
         if name in ("reinit", "terminate"):
             raise StructuralError("EF007", f"`{name}` is only allowed inside `when`", eq.span)
         if name != "assert":
             raise StructuralError("EF007", f"a call to `{name}` is not an equation", eq.span)
-        args = list(eq.call.args)
-        named = {a.name: a.value for a in eq.call.named_args}
+        self.asserts.append(self.flat_assert(eq.call, scope, eq.span))
+
+    def flat_assert(self, call: ast.Call, scope: Scope, span, guard=None) -> FlatAssert:
+        """`assert(condition, message, level)` (positional or named); `guard`: the condition under which
+        it is checked (the `if`s around it in an algorithm)."""
+        args = list(call.args)
+        named = {a.name: a.value for a in call.named_args}
         condition_node = args[0] if args else named.get("condition")
         message_node = args[1] if len(args) > 1 else named.get("message")
+        level_node = args[2] if len(args) > 2 else named.get("level")
         if condition_node is None:
-            raise StructuralError("EF007", "`assert` needs a condition", eq.span)
-        condition = symbolic.as_condition(self.convert(condition_node, scope), eq.span)
+            raise StructuralError("EF007", "`assert` needs a condition", span)
+        self.check_condition(condition_node, scope, "assert")
+        condition = symbolic.as_condition(self.convert(condition_node, scope), span)
+        if guard is not None and guard != se.true:
+            condition = se.Or(se.Not(guard), condition)
         message = self.convert(message_node, scope) if message_node is not None else ""
-        self.asserts.append(FlatAssert(condition, str(message), scope.path, eq.span))
+        warning = isinstance(level_node, ast.ComponentRef) and level_node.dotted in (
+            "AssertionLevel.warning", "warning")
+        return FlatAssert(condition, symbolic.message_value(message), scope.path, span,
+                          "warning" if warning else "error")
+
+    def check_condition(self, node, scope: Scope, what: str, vector_ok: bool = False) -> None:
+        """EF108 for a condition that is plainly not a Boolean scalar: a number, an arithmetic
+        expression, a Real or Integer variable, an array (MLS 8.3.4, 11.2.4, 8.3.7)."""
+        kind = self._value_kind(node, scope)
+        if kind is None or kind == "Boolean" or (vector_ok and kind == "array"):
+            return
+        shown = "an array" if kind == "array" else f"{'an' if kind[0] in 'AEIOU' else 'a'} {kind}"
+        raise StructuralError("EF108", f"the condition of `{what}` must be a Boolean scalar, not {shown}",
+                              getattr(node, "span", None))
+
+    def _value_kind(self, node, scope: Scope) -> str | None:
+        """`Boolean`, `Real`, `Integer`, `String`, `array`, or None when not plain from the syntax."""
+        if isinstance(node, ast.Number):
+            return "Integer" if node.is_integer else "Real"
+        if isinstance(node, ast.String):
+            return "String"
+        if isinstance(node, (ast.ArrayConstructor, ast.Matrix, ast.Range, ast.Comprehension)):
+            return "array" if not (isinstance(node, ast.Comprehension) and node.bare) else None
+        if isinstance(node, ast.BinaryOp) and node.op not in ("and", "or", "<", "<=", ">", ">=", "==", "<>"):
+            return "Real"
+        if isinstance(node, ast.UnaryOp) and node.op != "not":
+            return "Real"
+        if isinstance(node, ast.ComponentRef) and not any(p.subscripts for p in node.parts):
+            try:
+                target = self.builder.locate(node, scope.path, scope.lexical, scope.loop, None)
+            except (StructuralError, CompileError):
+                return None
+            if isinstance(target, Instance) and target.is_array:
+                return "array"
+            if isinstance(target, Instance) and target.cls.is_builtin:
+                return target.cls.name
+        return None
 
     # ------------------------------------------------------------ checks and extras
+
+    def _check_binding_variability(self) -> None:
+        """EF023 (MLS §3.8): a constant's binding uses only constants (a function call counts as
+        its arguments). A binding of `time` or of variables is EI013 (`_check_parameter_bindings`)."""
+        allowed = {Variability.CONSTANT: (Variability.CONSTANT,),
+                   Variability.PARAMETER: (Variability.CONSTANT, Variability.PARAMETER)}
+        for variable in self.variables.values():
+            if variable.binding is None or variable.variability not in allowed:
+                continue
+            for symbol in sorted(_binding_symbols(variable.binding), key=lambda s: s.name):
+                used = self.variables.get(symbol.name)
+                kind = used.variability.value if used is not None else "time" if symbol.name == "time" else None
+                if used is not None and used.variability == Variability.PARAMETER \
+                        and variable.variability == Variability.CONSTANT:
+                    what = f"`{used.name}`, a {kind}"
+                    self.error("EF023", f"the {variable.variability.value} `{variable.name}` is bound to an "
+                               f"expression of {what} (MLS §3.8)", variable.span,
+                               *((Note(f"`{used.name}` is declared here", used.span),) if used else ()))
+                    break
 
     def _check_inputs(self, candidates: list[Instance]) -> None:
         """EF004: an input of a component fed by no connection, binding or equation of an ancestor."""
@@ -606,6 +801,21 @@ class Flattener:
                        component.span if component is not None and owner else leaf.span,
                        Note(f"`{leaf.path}` is declared here", leaf.span))
 
+    def _check_parameter_bindings(self) -> None:
+        """EI013: a parameter or constant bound to an expression of `time` or of variables (MLS §3.8)."""
+        fixed = (Variability.PARAMETER, Variability.CONSTANT)
+        for variable in self.variables.values():
+            if variable.variability not in fixed or not isinstance(variable.binding, se.Basic):
+                continue
+            varying = sorted(s.name for s in variable.binding.free_symbols
+                             if s == symbolic.TIME or s.name not in self.variables
+                             or self.variables[s.name].variability not in fixed)
+            if varying:
+                self.error("EI013", f"the {variable.variability.value} `{variable.name}` is bound to an expression "
+                           f"of {', '.join(f'`{n}`' for n in varying[:3])}, which varies during the simulation",
+                           variable.span, Note("a parameter's value must be known before the simulation starts; "
+                                               "declare it as a variable with an equation instead"))
+
     def _mark_when_targets(self) -> None:
         """A Real assigned in a `when` is discrete (Modelica §3.8.3)."""
         from dataclasses import replace
@@ -618,19 +828,19 @@ class Flattener:
                         self.variables[action.target] = replace(variable, variability=Variability.DISCRETE)
 
     def _experiment(self, cls: ClassRef) -> dict[str, float]:
-        """StartTime, StopTime, Tolerance, Interval from `annotation(experiment(...))`."""
+        """StartTime, StopTime, Tolerance, Interval from `annotation(experiment(...))`, checked (EF011)."""
         body = cls.cdef.body if cls.cdef is not None else None
         annotation = body.annotation if isinstance(body, ast.LongClassBody) else None
         result: dict[str, float] = {}
-        for argument in annotation.arguments if annotation is not None else ():
-            if argument.name != ("experiment",) or argument.modification is None:
-                continue
-            for item in argument.modification.arguments:
-                if item.modification is not None and item.modification.binding is not None:
-                    def read(item=item):
-                        value = self.tree.evaluate(item.modification.binding, "", cls, {}, "the experiment")
-                        result[".".join(item.name)] = float(value)
-                    self.guarded(read)
+        spans: dict[str, Span | None] = {}
+        for name, expr, span in experiment.settings_in(annotation):
+            def read(name=name, expr=expr, span=span):
+                value = self.tree.evaluate(expr, "", cls, {}, "the experiment")
+                spans[name] = span
+                result[name] = experiment.checked_setting(name, value, expr, span)
+            self.guarded(read)
+        for key, message in experiment.annotation_problems(result):
+            self.error("EF011", message, spans.get(key) or (annotation.span if annotation else None))
         return result
 
 
@@ -720,10 +930,15 @@ def _pairs(lhs, rhs, span: Span | None) -> list[tuple[object, object]]:
     if not left_array and not right_array:
         return [(lhs, rhs)]
     if left_array and right_array and lhs.shape != rhs.shape:
-        raise StructuralError("EF008", f"the sides of the equation have shapes {lhs.shape} and {rhs.shape}", span)
+        raise StructuralError("EF008", f"the left side of the equation is {arrays.shape_text(lhs)}, the right "
+                              f"side {arrays.shape_text(rhs)}", span)
     if not (left_array and right_array):
         raise StructuralError("EF008", "an array equated to a scalar", span)
     return list(zip(lhs.flat, rhs.flat))
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1] in "AEIOU" else "a"
 
 
 def _variability(leaf: Instance) -> Variability:
@@ -770,6 +985,13 @@ def _component_of(leaf: Instance, tree: InstanceTree) -> str:
 def _plain_input(node: Instance) -> bool:
     """An `input` variable (not a connector) declared in a component: part of its interface."""
     return node.causality == "input" and not node.in_connector
+
+
+def _binding_symbols(binding) -> set:
+    """The symbols of a binding (a symengine expression, or an array of them)."""
+    if isinstance(binding, np.ndarray):
+        return {s for item in binding.flat for s in symbolic.free_symbols(item)}
+    return symbolic.free_symbols(binding)
 
 
 def _is_ancestor(ancestor: str, path: str) -> bool:

@@ -21,11 +21,12 @@ from itertools import product
 
 import numpy as np
 
-from ..lang import ast
+from ..lang import ast, limits
 from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
-from . import symbolic
-from .lookup import ClassRef, ClassWorld, Found, closest
+from . import restrictions, symbolic
+from .containment import SizeBudget, check_nesting
+from .lookup import ClassRef, ClassWorld, Found, closest, extends_too_deep
 
 ATTRIBUTES = ("start", "fixed", "min", "max", "nominal", "unit", "displayUnit", "stateSelect", "quantity")
 """Attributes of the predefined types a modifier may set (Modelica §4.9)."""
@@ -42,6 +43,8 @@ class BoundExpr:
     """Class where its class and constant names are looked up."""
     index: tuple[int, ...] = ()
     """1-based element of the expression's array value this binding stands for (`()` = all)."""
+    shape: tuple[int, ...] = ()
+    """The declared sizes `index` runs over: the value's leading sizes must be these (MLS 10.1)."""
 
 
 @dataclass(frozen=True)
@@ -172,14 +175,16 @@ class InstanceTree:
         return self.builder.class_info(cls)
 
 
-def instantiate(cls: ClassRef, world: ClassWorld, raise_errors: bool = True) -> InstanceTree:
+def instantiate(cls: ClassRef, world: ClassWorld, raise_errors: bool = True,
+                modifiers: dict[str, float] | None = None) -> InstanceTree:
     """Instantiate class `cls` as the simulated model (Modelica §5.6).
 
     With `raise_errors=False` the errors stay in `tree.builder.errors` (flatten
-    goes on to report its own problems with them).
+    goes on to report its own problems with them). `modifiers` ({dotted name: value})
+    modify the model as `Model(a.b = value)` would (`simulate` with a new structural parameter).
     """
     builder = Instantiator(world)
-    root = builder.root(cls)
+    root = builder.root(cls, modifiers)
     builder.complete(root)
     if raise_errors:
         builder.raise_errors()
@@ -196,6 +201,7 @@ class Instantiator:
         self._infos: dict[int, ClassInfo] = {}
         self._extends_mods: dict[tuple[str, int], Mod] = {}
         self._values: dict[str, object] = {}
+        self._symbolic_leaves = False  # variables read as symbols: only a shape is evaluated (`_shape_value`)
         self._evaluating: list[str] = []
         self._error_keys: set = set()
         self.failed: set[str] = set()
@@ -205,7 +211,11 @@ class Instantiator:
         self._shape_refs: set[int] = set()
         """ids of the references that are the first argument of `size` or `ndims` (see `evaluate`)."""
         self._types: dict[tuple[int, int], tuple] = {}
+        self._leaves: dict[int, list] = {}
+        self._checked: set[int] = set()
         """Paths whose instantiation failed (already reported)."""
+        self.budget = SizeBudget(limits.current().elements)
+        """Scalar instances created so far, against the model's element limit."""
 
     # ------------------------------------------------------------ errors
 
@@ -229,6 +239,10 @@ class Instantiator:
             pass
         return None
 
+    def structural(self) -> tuple[str, ...]:
+        """Paths of the parameters whose values were evaluated (sizes, ranges, conditions...)."""
+        return tuple(path for path in self._values if not path.startswith("#"))
+
     def raise_errors(self) -> None:
         """Raise the collected errors, ordered by location."""
         if self.errors:
@@ -243,9 +257,19 @@ class Instantiator:
         if any(c is cls for c in chain):
             names = " -> ".join(c.full_name for c in chain + (cls,))
             raise CompileError([Diagnostic("EI001", f"extends cycle: {names}", cls.cdef.span)])
+        if len(chain) >= limits.current().extends_depth:
+            raise extends_too_deep(cls, limits.current().extends_depth)
         info = self._collect(cls, chain + (cls,))
         self._infos[id(cls)] = info
+        self.check_used(cls)
         return info
+
+    def check_used(self, cls: ClassRef) -> None:
+        """Record the static rules a class the model uses breaks (`compiler.restrictions`), once per class."""
+        if id(cls) not in self._checked:
+            self._checked.add(id(cls))
+            for problem in restrictions.class_problems(self.world, cls):
+                self.error(problem.code, problem.message, problem.span, *problem.notes)
 
     def _collect(self, cls: ClassRef, chain: tuple[ClassRef, ...]) -> ClassInfo:
         components, equations, algorithms, owners = [], [], [], {}
@@ -267,14 +291,24 @@ class Instantiator:
             elif isinstance(element, ast.Component) and element.name not in seen:
                 seen.add(element.name)
                 components.append((element, cls, ()))
+        self._check_duplicates(cls, components)
         if isinstance(cls.cdef.body, ast.LongClassBody):
             equations += [(section, cls) for section in cls.cdef.body.equations]
             algorithms += [(section, cls) for section in cls.cdef.body.algorithms]
         by_name = {comp.name: position for position, (comp, _, _) in enumerate(components)}
         return ClassInfo(cls, tuple(components), tuple(equations), tuple(algorithms), owners, by_name)
 
+    def _check_duplicates(self, cls: ClassRef, components: list) -> None:
+        """MLS §7.3: a component declared both locally and by a base (or by two bases) must be identical."""
+        inherited = {comp.name: comp for comp, _owner, via in components if via}
+        for element in cls.elements():
+            if isinstance(element, ast.Component) and inherited.get(element.name) not in (None, element):
+                self.error("EI024", f"`{element.name}` is declared here and inherited with a different "
+                           f"declaration (MLS §7.3)", element.span,
+                           Note("the other declaration", inherited[element.name].span))
+
     def _base_class(self, element: ast.Extends, cls: ClassRef) -> ClassRef | None:
-        base = self.world.resolve_class_ref(element.base, cls.parent or cls, element.base.span)
+        base = self.world.resolve_base(element, cls)
         base, _mods, _prefix, _dims = self.resolve_type(base, element.span)
         return None if base.is_builtin else base
 
@@ -303,6 +337,9 @@ class Instantiator:
         """The Mod of a written modification, its expressions bound to (`scope`, `lexical`)."""
         if modification is None:
             return Mod(final=final, each=each)
+        if len(modification.arguments) > 1:
+            for problem in restrictions.modification_problems(modification):
+                self.error(problem.code, problem.message, problem.span, *problem.notes)
         binding = None
         if modification.binding is not None:
             binding = BoundExpr(modification.binding, scope, lexical)
@@ -351,10 +388,13 @@ class Instantiator:
 
     # ------------------------------------------------------------ instances
 
-    def root(self, cls: ClassRef) -> Instance:
-        """The instance of the simulated model."""
+    def root(self, cls: ClassRef, modifiers: dict[str, float] | None = None) -> Instance:
+        """The instance of the simulated model, with `modifiers` applied as an outer modification."""
+        if cls.cdef is not None and cls.cdef.partial:
+            self.error("EI025", f"`{cls.full_name}` is partial and cannot be simulated (MLS §4.4.2)", cls.cdef.span)
         cls, mods, _prefix, _dims = self.resolve_type(cls, cls.cdef.span if cls.cdef else None)
-        node = Instance("", cls, cls.restriction, self.merge_all(mods, cls.name))
+        outer = [modifier_mod(modifiers, cls)] if modifiers else []
+        node = Instance("", cls, cls.restriction, self.merge_all(outer + mods, cls.name))
         self.nodes[""] = node
         return node
 
@@ -405,6 +445,8 @@ class Instantiator:
         """Instance of declaration `comp` inside `node`, with merged modifications and evaluated sizes."""
         path = f"{node.path}.{comp.name}" if node.path else comp.name
         type_cls, base, type_mods, type_prefix, type_dims = self._declared_type(comp, owner)
+        if comp.protected or any(e.protected for e in via):
+            self._check_protected_modifier(node, comp)
         mods = [node.mod.children.get(comp.name)]
         mods += [self._extends_mod(node.path, ext, info).children.get(comp.name) for ext in via]
         mods.append(self.mod_from_ast(comp.modification, node.path, owner, final=comp.final))
@@ -412,6 +454,7 @@ class Instantiator:
         mod = self.merge_all(mods, comp.name)
         prefix = _merge_prefix(comp.prefix, type_prefix)
         kind = type_cls.restriction if type_cls.restriction != "type" else base.restriction
+        check_nesting(self.nodes, node, comp, base)
         proto = Instance(
             path, base, kind, mod,
             variability=_stronger(node.variability, prefix.variability),
@@ -421,17 +464,27 @@ class Instantiator:
         )
         dim_exprs = tuple(comp.dims) + tuple(comp.type_dims) + type_dims
         if not dim_exprs:
+            self.budget.spend((), comp)
             self.nodes[path] = proto
             return proto
         dims = self._sizes(dim_exprs, node.path, owner, comp, mod)
+        self.budget.spend(dims, comp)
         array = replace(proto, dims=dims, children={}, elements={})
         self.nodes[path] = array
         for index in product(*[range(1, n + 1) for n in dims]):
             element_path = f"{path}[{','.join(map(str, index))}]"
-            element = replace(proto, path=element_path, mod=index_mod(mod, index), children={}, elements={})
+            element = replace(proto, path=element_path, mod=index_mod(mod, index, dims), children={}, elements={})
             array.elements[index] = element
             self.nodes[element_path] = element
         return array
+
+    def _check_protected_modifier(self, node: Instance, comp: ast.Component) -> None:
+        """MLS §4.1: a protected element cannot be modified by the declaration of its enclosing component."""
+        modification = node.decl.modification if node.decl is not None else None
+        for argument in modification.arguments if modification is not None else ():
+            if argument.name[0] == comp.name:
+                self.error("EN006", f"`{node.path}.{comp.name}` is protected and cannot be modified here "
+                           "(only in an extends clause; MLS §4.1)", argument.span)
 
     def _declared_type(self, comp: ast.Component, owner: ClassRef):
         """(declared class, resolved base, type modifications, prefix, dims) of a declaration (cached)."""
@@ -439,7 +492,31 @@ class Instantiator:
         if key not in self._types:
             type_cls = self.world.resolve_class_ref(comp.type_name, owner, comp.type_name.span)
             self._types[key] = (type_cls, *self.resolve_type(type_cls, comp.span))
+            base, type_prefix = self._types[key][1], self._types[key][3]
+            for problem in restrictions.declaration_problems(comp, owner, type_cls, base, type_prefix,
+                                                             self.prefix_leaves):
+                self.error(problem.code, problem.message, problem.span, *problem.notes)
         return self._types[key]
+
+    def prefix_leaves(self, cls: ClassRef, visiting: frozenset = frozenset()) -> list:
+        """(dotted name, prefixes merged along the path) of every primitive variable declared in `cls`."""
+        if cls.is_builtin or id(cls) in visiting:
+            return []
+        if id(cls) in self._leaves:
+            return self._leaves[id(cls)]
+        leaves = []
+        for comp, owner, _via in self.class_info(cls).components:
+            found = self.guarded(lambda c=comp, o=owner: self._declared_type(c, o))
+            if found is None:
+                continue
+            base, prefix = found[1], _merge_prefix(comp.prefix, found[3])
+            if base.is_builtin:
+                leaves.append((comp.name, prefix))
+            else:
+                leaves += [(f"{comp.name}.{name}", _merge_prefix(prefix, inner))
+                           for name, inner in self.prefix_leaves(base, visiting | {id(cls)})]
+        self._leaves[id(cls)] = leaves
+        return leaves
 
     def _extends_mod(self, path: str, ext: ast.Extends, info: ClassInfo) -> Mod:
         key = (path, id(ext))
@@ -455,13 +532,27 @@ class Instantiator:
             if mod.binding is None:
                 raise StructuralError("EI004", f"`{comp.name}` has a `:` size but no binding to take it from",
                                       comp.span)
-            value = self.bound_value(mod.binding, f"the size of `{comp.name}`")
+            value = self._shape_value(mod.binding, f"the size of `{comp.name}`")
             shape = value.shape if isinstance(value, np.ndarray) else ()
             if len(shape) < len(dim_exprs):
                 raise StructuralError("EI008", f"the binding of `{comp.name}` has {len(shape)} dimension(s), "
                                       f"the declaration {len(dim_exprs)}", mod.binding.expr.span)
         return tuple(shape[position] if isinstance(e, ast.Colon) else self._size(e, scope, owner, comp.name)
                      for position, e in enumerate(dim_exprs))
+
+    def _shape_value(self, binding: BoundExpr, what: str):
+        """The binding's value, or, when it reads variables, the binding with those variables as
+        symbols: only its shape matters (`Boolean ab[:] = b1 and b2`, MLS 10.1)."""
+        try:
+            return self.bound_value(binding, what)
+        except StructuralError as err:
+            if err.diagnostic.code != "EI003" or self._symbolic_leaves:
+                raise
+        self._symbolic_leaves = True
+        try:
+            return self.bound_value(binding, what)
+        finally:
+            self._symbolic_leaves = False
 
     def _size(self, expr: ast.Expr, scope: str, owner: ClassRef, name: str) -> int:
         value = self.evaluate(expr, scope, owner, {}, f"the size of `{name}`")
@@ -492,7 +583,7 @@ class Instantiator:
             extra = list(node.children) if node is not None else []
             extra += list(loop)
             raise self.world.unknown(first.name, ref.span, None, lexical, extra)
-        return self._walk_class(found, ref, scope)
+        return self._walk_class(found, ref, scope, index_value)
 
     def _walk(self, target, parts, ref: ast.ComponentRef, index_value):
         """Follow the parts of `ref` below the instance (or array of instances) `target`."""
@@ -510,12 +601,21 @@ class Instantiator:
                 out[tuple(i - 1 for i in index)] = self._member(element, name, ref)
             return out
         found = self.child(inst, name)
+        if found is not None and self._protected(inst, name):
+            raise StructuralError("EN006", f"`{inst.path}.{name}` is protected: it can be used only inside "
+                                  f"`{inst.cls.full_name}` (MLS §4.1)", ref.span)
         if found is None:
             names = [] if inst.cls.is_builtin else [c[0].name for c in self.class_info(inst.cls).components]
             suggestions = [f"{inst.path}.{s}" for s in closest(name, names)]
             notes = (Note(f"did you mean {' or '.join(f'`{s}`' for s in suggestions)}?"),) if suggestions else ()
             raise StructuralError("EN001", f"`{inst.path}` has no component `{name}`", ref.span, notes)
         return found
+
+    def _protected(self, inst: Instance, name: str) -> bool:
+        """Whether component `name` of `inst` is protected: declared so, or inherited by a protected extends."""
+        info = self.class_info(inst.cls)
+        comp, _owner, via = info.components[info.by_name[name]]
+        return comp.protected or any(e.protected for e in via)
 
     def _subscript(self, inst: Instance, part: ast.RefPart, ref: ast.ComponentRef, index_value):
         if not inst.is_array:
@@ -544,22 +644,43 @@ class Instantiator:
             out[flat_index] = inst.elements[index]
         return out
 
-    def _walk_class(self, found: Found, ref: ast.ComponentRef, scope: str | None):
-        """A dotted name through classes down to a constant: `Modelica.Constants.pi`."""
+    def _walk_class(self, found: Found, ref: ast.ComponentRef, scope: str | None, index_value=None):
+        """A dotted name through classes down to a constant: `Modelica.Constants.pi`, `Pkg.K[2]`
+        (a subscripted constant is returned as its element's value)."""
         parts = ref.parts
         position = 0
         while found.cls is not None:
+            self.check_used(found.cls)
             position += 1
             if position >= len(parts):
                 raise StructuralError("EN003", f"`{ref.dotted}` is a class, not a value", ref.span)
             member = self.world.member(found.cls, parts[position].name)
             if member is None:
                 raise self.world.unknown(parts[position].name, ref.span, found.cls)
+            self.world.check_composite(found.cls, parts[position].name, ref.span)
             found = member
-        if position != len(parts) - 1 or parts[position].subscripts:
-            raise StructuralError("EN003", f"only scalar constants of packages can be referenced: `{ref.dotted}`",
+        if position != len(parts) - 1 or (parts[position].subscripts and index_value is None):
+            raise StructuralError("EN003", f"only constants of packages can be referenced: `{ref.dotted}`",
                                   ref.span)
-        return found
+        if not parts[position].subscripts:
+            return found
+        return self._constant_element(self.constant_value(found, ref), parts[position], ref, index_value)
+
+    def _constant_element(self, value, part: ast.RefPart, ref: ast.ComponentRef, index_value):
+        """`K[i]`, `M[:, 2]` of a package constant's value."""
+        if not isinstance(value, np.ndarray) or value.ndim != len(part.subscripts):
+            raise StructuralError("EF102", f"`{ref.dotted}` has {np.ndim(value)} dimension(s), subscripted "
+                                  f"with {len(part.subscripts)}", ref.span)
+        picks = []
+        for sub, size in zip(part.subscripts, value.shape):
+            pick = list(range(1, size + 1)) if isinstance(sub, ast.Colon) else index_value(sub, size)
+            for i in pick if isinstance(pick, list) else [pick]:
+                if not 1 <= i <= size:
+                    raise StructuralError("EF103", f"index {i} out of range 1:{size} for `{ref.dotted}`", ref.span)
+            picks.append(pick)
+        grid = value[np.ix_(*[[i - 1 for i in (p if isinstance(p, list) else [p])] for p in picks])]
+        shape = [len(p) for p in picks if isinstance(p, list)]  # a scalar subscript drops its dimension
+        return grid.reshape(shape) if shape else grid.flat[0]
 
     # ------------------------------------------------------------ evaluation
 
@@ -620,6 +741,8 @@ class Instantiator:
         if not leaf.cls.is_builtin:
             raise StructuralError("EI003", f"`{leaf.path}` is not a scalar value ({what})", ref.span)
         if leaf.variability not in ("parameter", "constant"):
+            if self._symbolic_leaves:  # a shape is wanted (`_shape_value`): the variable as a symbol
+                return symbolic.var(leaf.path)
             raise StructuralError(
                 "EI003", f"`{leaf.path}` is not a parameter, but {what} must be known while flattening",
                 ref.span, (Note(f"`{leaf.path}` is declared here", leaf.span),))
@@ -639,7 +762,8 @@ class Instantiator:
                 value = self.bound_value(binding, what)
             finally:
                 self._evaluating.pop()
-        self._values[leaf.path] = value
+        if not self._symbolic_leaves:  # a value over variables is no parameter's value
+            self._values[leaf.path] = value
         return value
 
     def _default_value(self, leaf: Instance, ref, what: str):
@@ -652,7 +776,7 @@ class Instantiator:
     def bound_value(self, binding: BoundExpr, what: str):
         """Evaluate a binding and pick its element (`binding.index`)."""
         value = self.evaluate(binding.expr, binding.scope, binding.lexical, {}, what)
-        return pick_element(value, binding.index, binding.expr.span)
+        return pick_element(value, binding.index, binding.expr.span, binding.shape)
 
     def constant_value(self, found: Found, ref: ast.ComponentRef):
         """The value of a constant declared in a package (Modelica.Constants.pi)."""
@@ -670,12 +794,16 @@ class Instantiator:
         return value
 
 
-def pick_element(value, index: tuple[int, ...], span: Span | None = None):
-    """Element `index` (1-based) of an array value; a scalar stands for every element."""
+def pick_element(value, index: tuple[int, ...], span: Span | None = None, shape: tuple[int, ...] = ()):
+    """Element `index` (1-based) of an array value; a scalar stands for every element. `shape`, when
+    given, the declared sizes the value's leading sizes must equal."""
     if not index or not isinstance(value, np.ndarray):
         return value
     if value.ndim < len(index):
         raise StructuralError("EI008", f"binding has {value.ndim} dimension(s), the declaration {len(index)}", span)
+    if shape and value.shape[:len(shape)] != shape:
+        raise StructuralError("EI008", f"the binding is an array of size {list(value.shape)}, the declaration "
+                              f"{list(shape)} (MLS 10.1)", span)
     try:
         return value[tuple(i - 1 for i in index)]
     except IndexError as err:
@@ -683,14 +811,38 @@ def pick_element(value, index: tuple[int, ...], span: Span | None = None):
                               span) from err
 
 
-def index_mod(mod: Mod, index: tuple[int, ...]) -> Mod:
-    """The modification of one array element: `each` parts as they are, the others subscripted."""
+def modifier_mod(modifiers: dict[str, float], cls: ClassRef) -> Mod:
+    """The Mod of `Model(a.b = 2, n = 3)`: one nested modification per dotted name."""
+    merged: dict[str, Mod] = {}
+    for name, value in modifiers.items():
+        number = float(value)
+        literal = ast.Number(int(number), True) if number.is_integer() and abs(number) < 2**62 else ast.Number(number)
+        mod = Mod(binding=BoundExpr(literal, "", cls))
+        parts = name.split(".")
+        for part in reversed(parts[1:]):
+            mod = Mod(children={part: mod})
+        merged[parts[0]] = _merge_children(merged.get(parts[0]), mod)
+    return Mod(children=merged)
+
+
+def _merge_children(first: Mod | None, second: Mod) -> Mod:
+    if first is None:
+        return second
+    children = dict(first.children)
+    for key, child in second.children.items():
+        children[key] = _merge_children(children.get(key), child)
+    return Mod(second.binding or first.binding, children)
+
+
+def index_mod(mod: Mod, index: tuple[int, ...], dims: tuple[int, ...]) -> Mod:
+    """The modification of element `index` of an array of size `dims`: `each` parts as they are,
+    the others subscripted."""
     if mod.empty:
         return mod
     binding = mod.binding
     if binding is not None and not mod.each:
-        binding = replace(binding, index=binding.index + index)
-    children = {k: (c if c.each else index_mod(c, index)) for k, c in mod.children.items()}
+        binding = replace(binding, index=binding.index + index, shape=binding.shape + dims)
+    children = {k: (c if c.each else index_mod(c, index, dims)) for k, c in mod.children.items()}
     return Mod(binding, children, mod.each, mod.final, mod.span)
 
 

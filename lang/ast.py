@@ -153,9 +153,26 @@ class Range(Node):
     step: "Expr | None" = None
 
 
+@dataclass(frozen=True)
+class Comprehension(Node):
+    """`{value for i in r, j in s}` (MLS 10.4.1); as the only argument of a reduction call,
+    `sum(value for i in r)`, it is `bare` (written without braces)."""
+
+    value: "Expr"
+    indices: tuple["ForIndex", ...]
+    bare: bool = False
+
+
+@dataclass(frozen=True)
+class OutputTuple(Node):
+    """`(a, , c)`: the outputs a multi-output call is equated or assigned to (None for a skipped slot)."""
+
+    elements: tuple["Expr | None", ...]
+
+
 Expr = Union[
     Number, String, Boolean, Colon, End, ComponentRef, UnaryOp, BinaryOp,
-    IfExpr, Call, ArrayConstructor, Matrix, Range,
+    IfExpr, Call, ArrayConstructor, Matrix, Range, Comprehension, OutputTuple,
 ]
 
 
@@ -444,6 +461,9 @@ class ClassDef(Node):
     encapsulated: bool = False
     description: str = ""
     protected: bool = False
+    unsupported: tuple = field(default=(), compare=False, repr=False)
+    """`EP014` diagnostics of constructs outside the subset written in this class (not in its nested
+    classes): reported when the class is used, so an unused class does not refuse its file."""
 
 
 Element = Union[Component, Extends, Import, ClassDef]

@@ -9,17 +9,25 @@ reduction. `callbacks_for(lark, builder)` gives the reduction function of every 
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 from lark import Lark
 
 from . import ast
 from .engine import Tok as Token
-from .diagnostics import DiagnosticSink
+from .diagnostics import Diagnostic, DiagnosticSink
 from .source import Span
 
+MAX_INTEGER_DIGITS = 309
+"""An integer literal with more digits than this is beyond any Real (Python would also refuse
+to convert one of over 4,300 digits)."""
 UNSUPPORTED_PREFIXES = {"REDECLARE", "INNER", "OUTER", "REPLACEABLE", "STREAM", "EXPANDABLE", "OPERATOR"}
 OUTSIDE = "is not supported by mphlang (Modelica feature outside the .mph subset)"
+
+
+def _abbreviated(text: str) -> str:
+    return text if len(text) <= 24 else f"{text[:10]}...{text[-6:]}"
 
 
 # ---------------------------------------------------------------- intermediate values
@@ -303,16 +311,34 @@ class AstBuilder:
     def __init__(self) -> None:
         self.filename = "<string>"
         self.sink = DiagnosticSink()
+        self.pending: list[Diagnostic] = []
+        """Unsupported constructs met since the last class was completed (see `_unsupported`)."""
 
     def reset(self, filename: str, sink: DiagnosticSink) -> None:
         """Start a new file."""
-        self.filename, self.sink = filename, sink
+        self.filename, self.sink, self.pending = filename, sink, []
 
     def _token_span(self, token: Token) -> Span:
         return Span(self.filename, token.line, token.column, token.end_line, token.end_column)
 
     def _unsupported(self, token: Token, message: str | None = None) -> None:
-        self.sink.error("EP014", message or f"`{token.value}` {OUTSIDE}", self._token_span(token))
+        """Note a construct outside the subset; the class holding it carries the error (`ClassDef.unsupported`).
+
+        Reductions run bottom-up, so the innermost class completed after the
+        construct is the one that holds it: the error is reported only if that
+        class is used, and a file is not refused for a class no model needs.
+        """
+        self.pending.append(Diagnostic("EP014", message or f"`{token.value}` {OUTSIDE}", self._token_span(token)))
+
+    def _claim_unsupported(self, span: Span | None) -> tuple[Diagnostic, ...]:
+        """The pending diagnostics written inside `span` (a class just completed); the others stay."""
+        if span is None:
+            claimed, self.pending = tuple(self.pending), []
+            return claimed
+        start, end = (span.line, span.col), (span.end_line, span.end_col)
+        inside = [d for d in self.pending if start <= (d.span.line, d.span.col) < end]
+        self.pending = [d for d in self.pending if d not in inside]
+        return tuple(inside)
 
     # -- file and classes
 
@@ -324,6 +350,7 @@ class AstBuilder:
                 within = child.value
             else:
                 classes.append(child)
+        self.sink.diagnostics += self._claim_unsupported(None)  # outside every class: nothing to defer to
         return ast.Module(tuple(classes), within, self.filename, span=span)
 
     def within_clause(self, span, children):
@@ -336,8 +363,10 @@ class AstBuilder:
     def class_definition(self, span, children):
         flags = {t.type for t in _tokens(children[:-2], "ENCAPSULATED", "PARTIAL")}
         restriction, spec = children[-2], children[-1]
-        return ast.ClassDef(spec.name, restriction, spec.body, partial="PARTIAL" in flags,
-                            encapsulated="ENCAPSULATED" in flags, description=spec.description, span=span)
+        whole = restriction.span.to(span) if span is not None else restriction.span  # from the first keyword
+        return ast.ClassDef(spec.name, restriction.text, spec.body, partial="PARTIAL" in flags,
+                            encapsulated="ENCAPSULATED" in flags, description=spec.description,
+                            unsupported=self._claim_unsupported(whole), span=span)
 
     def class_restriction(self, span, children):
         for token in children[:-1]:
@@ -345,7 +374,7 @@ class AstBuilder:
         main = children[-1]
         if main.type == "OPERATOR":
             self._unsupported(main)
-        return main.value if main.value in ast.RESTRICTIONS else "class"
+        return _Text(main.value if main.value in ast.RESTRICTIONS else "class", span)
 
     def long_class_specifier(self, span, children):
         name, body, end_name = children[0], children[-2], children[-1]
@@ -428,14 +457,50 @@ class AstBuilder:
         return token
 
     def class_element(self, span, children):
-        cls = children[-1]
+        cls = _of_type(children, ast.ClassDef)
         return replace(cls, final=True) if _tokens(children, "FINAL") else cls
+
+    def constraining_clause(self, span, children):
+        self._unsupported(children[0])
+        return None
+
+    def element_redeclaration(self, span, children):
+        """`redeclare ...` in a modification: noted (EP014 when its class is used) and dropped."""
+        self._unsupported(children[0])
+        return None
+
+    def element_replaceable(self, span, children):
+        self._unsupported(children[0])
+        return None
+
+    def replaceable_argument(self, span, children):
+        return None
+
+    def redeclaration_argument(self, span, children):
+        return None
+
+    def short_class_definition(self, span, children):
+        return None
+
+    def component_clause1(self, span, children):
+        return None
 
     def import_alias(self, span, children):
         return ast.Import(children[1], "alias", children[0].value, _description(children).text, span=span)
 
     def import_wildcard(self, span, children):
         return ast.Import(children[0], "wildcard", None, _description(children).text, span=span)
+
+    def import_multiple(self, span, children):
+        """`import A.B.{C, D};` is `import A.B.C; import A.B.D;` (MLS §13.2.1)."""
+        package, names = children[0], _of_type(children, Seq)
+        text = _description(children).text
+        return Seq([ast.Import(ast.ComponentRef(package.parts + (ast.RefPart(n.value, span=self._token_span(n)),),
+                                                span=package.span.to(self._token_span(n))),
+                               "single", None, text, span=span) for n in names.items], span)
+
+    def import_names(self, span, children):
+        return Seq(list(children), span)
 
     def import_single(self, span, children):
         return ast.Import(children[0], "single", None, _description(children).text, span=span)
@@ -446,7 +511,7 @@ class AstBuilder:
 
     def component_clause(self, span, children):
         final = bool(_tokens(children, "FINAL"))
-        rest = [c for c in children if not isinstance(c, Token)]
+        rest = [c for c in children if not isinstance(c, Token) and c is not None]
         prefix, type_name, rest = _prefix_and_type(rest)
         decls = rest[-1]
         type_dims = _dims(rest[:-1])
@@ -631,7 +696,12 @@ class AstBuilder:
 
     def number(self, span, children):
         text = children[0].value
-        if "." in text or "e" in text or "E" in text:
+        real = "." in text or "e" in text or "E" in text
+        if real and not math.isfinite(float(text)) or not real and len(text.lstrip("0")) > MAX_INTEGER_DIGITS:
+            self.sink.error("EP019", f"the number `{_abbreviated(text)}` is too large (a Real goes up to about "
+                            "1.8e308)", span)
+            return ast.Number(0.0 if real else 0, not real, span=span)
+        if real:
             return ast.Number(float(text), False, span=span)
         return ast.Number(int(text), True, span=span)
 
@@ -657,8 +727,13 @@ class AstBuilder:
         return ast.Matrix(tuple(tuple(row.items) for row in children), span=span)
 
     def comprehension(self, span, children):
-        self._unsupported(children[1], f"array comprehensions (`{{e for i in r}}`) are {OUTSIDE[3:]}")
-        return ast.ArrayConstructor((children[0],), span=span)
+        return ast.Comprehension(children[0], tuple(children[-1].items), span=span)
+
+    def output_tuple(self, span, children):
+        return ast.OutputTuple(tuple(c.value for c in children), span=span)
+
+    def tuple_item(self, span, children):
+        return _Marker("item", children[0] if children else None, span)
 
     def call(self, span, children):
         return self._call(children[0], children[1])
@@ -679,8 +754,8 @@ class AstBuilder:
         return _Args(tuple(positional), tuple(named), span)
 
     def reduction_args(self, span, children):
-        self._unsupported(children[1], f"reduction expressions (`f(e for i in r)`) are {OUTSIDE[3:]}")
-        return _Args((children[0],), (), span)
+        iterator = ast.Comprehension(children[0], tuple(children[-1].items), bare=True, span=span)
+        return _Args((iterator,), (), span)
 
     def named_argument(self, span, children):
         return ast.NamedArg(children[0].value, children[1], span=span)

@@ -115,6 +115,17 @@ def _call(expr: ast.Call) -> str:
     return f"{print_ref(expr.func)}({', '.join(args)})"
 
 
+def _comprehension(expr: ast.Comprehension) -> str:
+    indices = ", ".join(i.name + (f" in {print_expr(i.range)}" if i.range is not None else "")
+                        for i in expr.indices)
+    text = f"{print_expr(expr.value)} for {indices}"
+    return text if expr.bare else "{" + text + "}"
+
+
+def _output_tuple(expr: ast.OutputTuple) -> str:
+    return "(" + ", ".join(print_expr(e) if e is not None else "" for e in expr.elements) + ")"
+
+
 def _matrix(expr: ast.Matrix) -> str:
     return "[" + "; ".join(", ".join(print_expr(e) for e in row) for row in expr.rows) + "]"
 
@@ -133,6 +144,8 @@ _PRINTERS = {
     ast.ArrayConstructor: lambda e: "{" + ", ".join(print_expr(x) for x in e.elements) + "}",
     ast.Matrix: _matrix,
     ast.Range: _range,
+    ast.Comprehension: _comprehension,
+    ast.OutputTuple: _output_tuple,
 }
 
 
@@ -253,6 +266,11 @@ def _branches(node, indent: int, printer, first: str, other: str) -> list[str]:
         lines.append(f"{pad}{first if k == 0 else other} {print_expr(cond)} then")
         lines += _block(body, indent + 1, printer)
     return lines
+
+
+def print_statements(statements, indent: int = 0) -> list[str]:
+    """The lines of a statement list (an algorithm section's body) at `indent` levels."""
+    return _block(statements, indent, _print_statement)
 
 
 def _print_statement(st, indent: int) -> list[str]:

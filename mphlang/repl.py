@@ -57,8 +57,10 @@ class Repl(cmd.Cmd):
             self.say(str(err))
         except (ValueError, KeyError, OSError) as err:
             self.say(f"error: {str(err).strip(chr(39))}")
-        except Exception as err:  # keep the session alive whatever a command hits
-            self.say(f"error: {type(err).__name__}: {err}")
+        except Exception as err:  # a bug of ours: said so, and the session stays alive
+            from .internal import internal_error_message
+
+            self.say(internal_error_message(err, "repl"))
         self.failed = True
         return False
 
@@ -157,7 +159,7 @@ class Repl(cmd.Cmd):
         self.say(str(self._need_model().check()))
 
     def do_set(self, arg: str) -> None:
-        """set NAME VALUE -- change a parameter for the next simulation (no recompilation)"""
+        """set NAME VALUE -- change a parameter for the next simulation (no recompilation unless it sets sizes)"""
         parts = arg.replace("=", " ").split()
         if len(parts) != 2:
             raise ValueError("usage: set NAME VALUE")
@@ -177,7 +179,9 @@ class Repl(cmd.Cmd):
 
         check_parameters(model.system, {name: value})  # structural and bound parameters are refused here
         self.params[name] = value
-        self.say(f"{name} = {value:g}")
+        structural = name in model.structural_parameters()
+        self.say(f"{name} = {value:g}" + (" (it shapes the model: the next simulate compiles it again)"
+                                          if structural else ""))
 
     def do_simulate(self, arg: str) -> None:
         """simulate [STOP] -- simulate with the parameters set so far (compiled code is reused)"""

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from . import cache
 from .compiler.compiled import CompiledModel, load_source
-from .library import library_roots
+from .library import library_roots, package_file
 from .runtime.simulate import simulate as run_simulation
 
 # The compiler's stages (parser, flatten, analyze, codegen) are imported where they are
@@ -37,6 +37,19 @@ def _check_names(given: dict | None, known: list[str], what: str) -> None:
             hint = f"; did you mean {', '.join(f'`{c}`' for c in close)}?" if close else ""
             listing = "" if hint or not known else f" (the model has: {', '.join(known[:12])})"
             raise ModelUsageError(f"the model has no {what} `{name}`{hint}{listing}")
+
+
+def _check_settings(system, t0: float, t1: float, interval, points, rtol: float, atol: float) -> None:
+    """Refuse settings that cannot be simulated, before anything is integrated or allocated."""
+    from .compiler.experiment import result_bytes_problem, settings_problems
+
+    problems = [message for _, message in settings_problems(t0, t1, interval, points, rtol)]
+    if not atol >= 0:
+        problems.append(f"the absolute tolerance must not be negative, not {atol:g}")
+    if not problems:
+        problems += result_bytes_problem(system, t0, t1, interval, points)
+    if problems:
+        raise ModelUsageError("; ".join(problems))
 
 
 def check_parameters(system, given) -> None:
@@ -78,12 +91,19 @@ def dependent_parameters(system, names) -> list[str]:
 class Model:
     """A model class in a `.mph` file, with its compiled stages."""
 
-    def __init__(self, path: str | Path, model: str | None = None, libs: list[str] | None = None):
-        self.path = Path(path)
+    def __init__(self, path: str | Path | None, model: str | None = None, libs: list[str] | None = None,
+                 modifiers: dict[str, float] | None = None):
+        self.path = Path(path) if path is not None else None
         self.model_name = model
         self.libs = list(libs or [])
-        self.roots = library_roots(self.libs + [str(self.path.resolve().parent)])
+        self.source_file = _source_file(self.path)
+        """The file to parse: `path`, a library folder's `package.mph|.mo`, or None (the model is `-m`)."""
+        home = [str(self.path.resolve().parent)] if self.path is not None else []
+        self.roots = library_roots(self.libs + home)
         self.timings: dict[str, float] = {}
+        self.modifiers = dict(modifiers or {})
+        """Structural parameters set to other values than the file's (`structure.py`)."""
+        self._variants: dict[tuple, Model] = {}
 
     def _timed(self, stage: str, fn, *args):
         start = time.perf_counter()
@@ -93,17 +113,21 @@ class Model:
 
     @cached_property
     def module(self):
-        """The parsed file (`lang.ast.Module`)."""
+        """The parsed file (`lang.ast.Module`), None when the model is named by `-m` alone."""
+        if self.source_file is None:
+            return None
         from .lang.parser import parse_file
 
-        return self._timed("parse", parse_file, str(self.path))
+        return self._timed("parse", parse_file, str(self.source_file))
 
     @cached_property
     def flat(self):
         """The flat model (`compiler.flat.FlatModel`); `print(model.flat)` shows it."""
         from .compiler.flatten import flatten
 
-        return self._timed("flatten", lambda: flatten(self.module, self.model_name, libs=self._lib_dirs()))
+        modules = [self.module] if self.module is not None else []
+        return self._timed("flatten", lambda: flatten(modules, self.model_name, libs=self._lib_dirs(),
+                                                      modifiers=self.modifiers or None))
 
     def _lib_dirs(self) -> list[str]:
         return [str(r) for r in self.roots[:-1]]
@@ -118,17 +142,36 @@ class Model:
     @cached_property
     def compiled(self) -> CompiledModel:
         """Generated code and DAESystem, from the disk cache when the sources are unchanged."""
-        key = self._timed("cache", cache.model_key, self.path, self.model_name, self.roots)
+        key = self._cache_key()
         source = cache.load(key)
         if source is not None:
             namespace = self._timed("load", cache.load_namespace, key, source) or \
-                self._timed("load", load_source, source, self.model_name or self.path.stem)
+                self._timed("load", load_source, source, self.display_name)
             return CompiledModel(source, namespace["make_system"](source), None)
         from .compiler.codegen import generate
 
         compiled = self._timed("codegen", generate, self.structured)
-        cache.store(key, compiled.source)
+        cache.store(key, compiled.source, {"structural": list(self.flat.structural)}, self.flat.sources)
         return compiled
+
+    def _cache_key(self) -> str:
+        return self._timed("cache", cache.model_key, self.source_file, self.model_name, self.roots, self.modifiers)
+
+    def structural_parameters(self) -> list[str]:
+        """Parameters whose values shape the model (sizes, `for` ranges, `if` conditions): setting
+        one in `simulate(params=...)` compiles the model with the new value (through the cache)."""
+        if "flat" not in self.__dict__:
+            facts = cache.load_facts(self._cache_key())
+            if facts is not None and isinstance(facts.get("structural"), list):
+                return list(facts["structural"])
+        return list(self.flat.structural)
+
+    def _for_params(self, params: dict | None) -> tuple["Model", dict | None]:
+        """(the model to run, the remaining params): a new value of a structural parameter selects
+        the model compiled with it (`structure_variant`); the others stay run-time parameters."""
+        from .structure import structure_variant
+
+        return structure_variant(self, params)
 
     @property
     def system(self):
@@ -146,6 +189,11 @@ class Model:
         (once per residual evaluation, so it must be cheap).
         """
         before = dict(self.timings)  # compile stages already paid for by an earlier call count 0 now
+        _check_names(params, self.system.param_names, "parameter")
+        model, params = self._for_params(params)
+        if model is not self:
+            return model.simulate(start, stop, interval=interval, points=points, solver=solver, rtol=rtol,
+                                  atol=atol, params=params, inputs=inputs, progress=progress)
         system = self.system if progress is None else _reporting(self.system, progress)
         s = self.settings(start, stop, interval=interval, points=points, solver=solver, rtol=rtol, atol=atol,
                           params=params, inputs=inputs)
@@ -178,6 +226,7 @@ class Model:
             interval = experiment["Interval"]
         rtol = experiment.get("Tolerance", 1e-6) if rtol is None else rtol
         atol = rtol * 1e-2 if atol is None else atol
+        _check_settings(system, t0, t1, interval, points, rtol, atol)
         return RunSettings(float(t0), float(t1), solver, float(rtol), float(atol), interval, points,
                            dict(params or {}), dict(inputs or {}))
 
@@ -196,6 +245,10 @@ class Model:
         from .runtime.initialization import InitializationError, initialize
         from .runtime.simulate import input_function, resolve_params
 
+        _check_names(params, self.system.param_names, "parameter")
+        model, params = self._for_params(params)
+        if model is not self:
+            return model.linearize(t, params=params, inputs=inputs)
         system = self.system
         check_parameters(system, params)
         _check_names(inputs, system.input_names, "input")
@@ -323,8 +376,15 @@ class Model:
 
         return explain(self.flat, self.structured, name)
 
+    @property
+    def display_name(self) -> str:
+        """The model's name for file names and messages: `-m`'s last part, else the file's stem."""
+        if self.model_name:
+            return self.model_name.rsplit(".", 1)[-1]
+        return self.path.stem if self.path is not None else "model"
+
     def __repr__(self) -> str:
-        return f"Model({str(self.path)!r}, {self.model_name!r})"
+        return f"Model({str(self.path) if self.path is not None else None!r}, {self.model_name!r})"
 
     def _repr_markdown_(self) -> str:
         """A notebook summary: name, description, counts and experiment."""
@@ -356,6 +416,23 @@ def _reporting(system, progress):
     return replace(system, residual=reporting(system.residual))
 
 
-def load(path: str | Path, model: str | None = None, libs: list[str] | None = None) -> Model:
-    """Open a model: `load("models/electrical/RLC.mph")` or `load(path, "Pkg.Model", libs=[...])`."""
+def _source_file(path: Path | None) -> Path | None:
+    """The file a model path stands for: the file itself, or the `package.mph|.mo` of a library folder."""
+    if path is None or not path.is_dir():
+        return path
+    found = package_file(path)
+    if found is None:
+        raise ModelUsageError(f"{path} is a folder without package.mph or package.mo (not a library)")
+    return found
+
+
+def load(path: str | Path | None, model: str | None = None, libs: list[str] | None = None) -> Model:
+    """Open a model: `load("models/electrical/RLC.mph")`, `load(path, "Pkg.Model", libs=[...])`.
+
+    `path` may be a `.mph`/`.mo` file, a library folder (with `package.mph` or
+    `package.mo`) or None, when `model` is a full name found in `libs`, `MPHPATH`,
+    `MODELICAPATH` or the bundled library.
+    """
+    if path is None and not model:
+        raise ModelUsageError("name the model: give a file, or a full class name with `model`")
     return Model(path, model, libs)

@@ -23,8 +23,10 @@ import time
 
 import numpy as np
 
+from . import delay
 from .base import EVENT_TOL, locate_events
 from .events import EventError, EventHandler
+from .faults import AssertCheck, failure_message, nonfinite_message, violation_message
 from .initialization import InitializationError
 from .projection import AlgebraicProjection
 from .stateselect import SelectionMonitor
@@ -49,6 +51,8 @@ class Run:
         self.totals: dict[str, int] = {}
         self.time_event: tuple[float, str] | None = None
         self.zero_sides: tuple[DAESystem, np.ndarray] | None = None  # see `_zero_sides`
+        system, yp0 = self._start_selection(system, t0, y0, yp0)
+        self.system = system
         self.solver = make_solver(system, t0, y0, yp0, self._bound(t0), self.p)
         self.handler = EventHandler(system, t0, t1, y0, yp0, self.p, u)
         self.g_old = self._indicators(t0, y0, yp0)
@@ -60,6 +64,24 @@ class Run:
         self.refining = False  # the solver runs up to a located crossing (see `_refine`)
         self.event_seconds = 0.0
         self.projection: AlgebraicProjection | None = None  # kept while system and p stay (`_projection`)
+        delay.record(system, t0, y0, yp0, self.p, u(t0))
+
+    def _start_selection(self, system: DAESystem, t0, y0, yp0) -> tuple[DAESystem, np.ndarray]:
+        """The state sets' choice checked at the consistent start point, before the first step.
+
+        The compiler chooses at the start values, before initialization; the consistent point
+        can make that choice singular (the car axis: at t = 0 the road constraint does not
+        involve yl, so yl must stay a state), and no step would ever be accepted to switch
+        after. A new state w gets y'[w] = y[der(w)], the value its dummy relation holds.
+        """
+        switched = self.selection.check(system, t0, y0, yp0, self.p, self.u(t0))
+        if switched is None:
+            return system, yp0
+        yp0 = np.array(yp0, float)
+        for state_set, dummies in zip(switched.state_sets, switched.selection):
+            states = state_set.pairs[~np.asarray(dummies, bool)]
+            yp0[states[:, 0]] = np.asarray(y0, float)[states[:, 1]]
+        return switched, yp0
 
     def _bound(self, t: float) -> float:
         """The solver's t_bound: t1, or the float just before the next time event.
@@ -146,7 +168,11 @@ class Run:
         except Exception as exc:  # a model function failing in a way the solver cannot recover from
             return "failed", f"error[ER002]: simulation failed at t={solver.t:.10g}: {type(exc).__name__}: {exc}"
         if failure:
-            return "failed", f"error[ER002]: simulation failed at t={solver.t:.10g}: {failure}"
+            return "failed", failure_message(self.system, solver, failure, self.p, self.u)
+        fault = nonfinite_message(self.system, solver.t, solver.y, solver.yp, self.p, self.u)
+        if fault is not None:  # the results end at the last good point, the step's start
+            self.t_stopped = solver.t_old
+            return "failed", fault
         dense = solver.dense_output()
         g_new = self._indicators(solver.t, solver.y, solver.yp)
         crossing = self._crossing(dense, g_new)
@@ -156,11 +182,12 @@ class Run:
         t_end = solver.t if crossing is None else crossing[0]
         violated = self._violated_assert(dense, t_end)
         if violated:
-            t_fail, text = violated
-            self._record(dense, t_fail)
+            t_fail, t_good, text = violated
+            self._record(dense, t_good)
             self.t_stopped = t_fail
             return "failed", text
         self._record(dense, t_end)
+        delay.record_step(self.system, dense, solver.t_old, t_end, self.p, self.u)
         if crossing is not None:
             y, yp = self._consistent(dense)(t_end)
             self.switched = crossing[2]
@@ -297,6 +324,8 @@ class Run:
         y, yp, p, message = self.handler.handle(t, y, yp, self.p, cause)
         self.p = p
         self.recorder.overwrite_last(t, y, yp, p)
+        if t >= self.t1:
+            self.recorder.record_point(t, y, yp, p)
         if message is not None:
             self.t_stopped = float(t)
             return "terminated", f"terminate at t={t:.10g}: {message}"
@@ -307,7 +336,10 @@ class Run:
     def _restart(self, system: DAESystem, t, y, yp) -> None:
         self._accumulate_stats()
         self.refined = False
+        if system is not self.system and system.delays is not None and self.system.delays is not None:
+            system.delays.adopt(self.system.delays)
         self.system = system
+        delay.record(system, t, y, yp, self.p, self.u(t))  # the right limit of an event
         self.solver = self.make_solver(system, t, y, yp, self._bound(t), self.p) if t < self.t1 else self.solver
         if t >= self.t1:
             self.solver.status = "finished"
@@ -334,33 +366,42 @@ class Run:
             self.g_old[k] = side * max(abs(self.g_old[k]), np.finfo(float).tiny)
 
     def _violated_assert(self, dense, t_end: float):
-        """(first time in the step at which an assert fails, message), or None.
+        """(first time in the step at which an assert fails, the last good time, message), or None.
 
-        Asserts are checked at the step end; a violation is then narrowed by
-        bisection on the dense output, so the reported time is that of the
-        violation, not of the step that noticed it.
+        Asserts (and the compiler's domain guards, `runtime.faults`) are checked at the step
+        end; a violation is then narrowed by bisection on the dense output, so the reported time
+        is that of the violation, not of the step that noticed it. A model assert keeps the
+        results up to the violation; a domain fault only those before it (after it they are NaN).
         """
         system = self.system
         if system.assert_values is None:
             return None
+        check = AssertCheck(system)
 
-        def first_bad(t: float) -> int | None:
+        def values(t: float) -> np.ndarray:
             y, yp = dense(t)
-            bad = np.flatnonzero(np.asarray(system.assert_values(t, y, yp, self.p, self.u(t))) < 0)
-            return int(bad[0]) if bad.size else None
+            return np.asarray(system.assert_values(t, y, yp, self.p, self.u(t)), dtype=float)
 
-        index = first_bad(t_end)
+        reference = values(self.solver.t_old) if check.has_sign else None
+        index = check.first(values(t_end), reference)
         if index is None:
             return None
         lo, hi = self.solver.t_old, t_end
         while hi - lo > EVENT_TOL * max(abs(hi), 1.0):
             mid = 0.5 * (lo + hi)
-            found = first_bad(mid)
+            found = check.first(values(mid), reference)
             lo, hi, index = (lo, mid, found) if found is not None else (mid, hi, index)
-        info = system.asserts[index] if index < len(system.asserts) else None
-        text = info.message if info else f"assert {index}"
-        where = f" ({info.location})" if info and info.location else ""
-        return hi, f"error[ER003]: assertion failed at t={hi:.10g}: {text}{where}"
+        kind = getattr(system.asserts[index], "kind", "assert") if index < len(system.asserts) else "assert"
+        text = self._assert_text(index, hi, dense)
+        return hi, (hi if kind == "assert" else lo), violation_message(system, index, hi, text)
+
+    def _assert_text(self, index: int, t: float, dense) -> str | None:
+        """Assert `index`'s message with its `String(x)` parts formatted at t, or None."""
+        info = self.system.asserts[index] if index < len(self.system.asserts) else None
+        if info is None or getattr(info, "text", None) is None:
+            return None
+        y, yp = dense(t)
+        return info.text(t, y, yp, self.p, self.u(t))
 
     def _check_selection(self) -> None:
         """Switch to a better choice of the state sets' dummies; the solver keeps its history."""

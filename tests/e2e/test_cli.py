@@ -48,7 +48,7 @@ def test_flatten_tags_equations_with_their_origin(mph_subprocess):
     done = mph_subprocess("flatten", RLC)
     assert done.returncode == 0, done.stderr
     assert "connect(" in done.stdout or "connection" in done.stdout
-    assert "Electrical.mph" in done.stdout
+    assert "Resistor.mph" in done.stdout and "OnePort.mph" in done.stdout
 
 
 def test_simulate_writes_csv_matching_the_analytic_first_order_response(mph_subprocess, tmp_path):
@@ -174,7 +174,7 @@ def test_top_level_help_lists_every_command_and_no_command_is_a_usage_error(mph)
 
 def test_flatten_json_is_one_json_document_with_the_documented_keys(mph):
     flat = json.loads(mph("flatten", RLC, "--format", "json").stdout)
-    assert sorted(flat) == ["asserts", "description", "equations", "experiment", "functions",
+    assert sorted(flat) == ["asserts", "delays", "description", "equations", "experiment", "functions",
                             "initial_equations", "name", "variables", "whens"]
     assert len(flat["equations"]) == 26 and flat["equations"][0]["origin"]["kind"] == "component"
 

@@ -62,6 +62,9 @@ HORIZONS: dict[str, float] = {
     # tests/vehicle, sharing the run) look at. (Longer runs end near the first tyre lift-off.)
     "vehicle/SemiActiveCar.mph": 0.8,
     "vehicle/HydraulicCar.mph": 0.8,
+    # The first rocker extreme (where the preferred rocker angle must be given up) is at 0.2 s;
+    # 1.2 s covers a full crank turn after it.
+    "mechanical/FourBarRockerStates.mph": 1.2,
 }
 """Stop times shorter than the experiment annotation's, where the check loses nothing."""
 
@@ -182,6 +185,13 @@ def check_four_bar(r):
     # The coupler-rocker joint C stays on the closed-form solution of the loop equations.
     _check_first_loop(r)
     assert r["jointA.phi"][-1] - r["jointA.phi"][0] > 2 * np.pi
+
+
+def check_four_bar_rocker_states(r):
+    # The same linkage with the rocker angle preferred: the loop stays closed through the
+    # switch away from it at the rocker's extreme position.
+    check_four_bar(r)
+    assert r.stats["state_switches"] >= 1
 
 
 def check_double_four_bar(r):
@@ -353,6 +363,7 @@ CHECKS = {
     "mechanical/CartesianPendulum.mph": check_cartesian_pendulum,
     "mechanical/PlanarPendulum.mph": check_planar_pendulum,
     "mechanical/FourBar.mph": check_four_bar,
+    "mechanical/FourBarRockerStates.mph": check_four_bar_rocker_states,
     "mechanical/DoubleFourBar.mph": check_double_four_bar,
     "mechanical/SliderCrank.mph": check_slider_crank,
     "electromechanical/DCMotorPI.mph": check_dc_motor,
