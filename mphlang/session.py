@@ -28,6 +28,16 @@ class ModelUsageError(ValueError):
     """A request the model cannot serve: an unknown parameter or input name, a bad value."""
 
 
+def _discrete_at_end(system, p: np.ndarray, result) -> np.ndarray:
+    """p with the discrete variables (the slice `system.discrete`) at their values at the end of `result`."""
+    d0, d1 = system.discrete
+    p = np.array(p, float)
+    for k, name in enumerate(system.param_names[d0:d1]):
+        if name in result:
+            p[d0 + k] = result[name][-1]
+    return p
+
+
 def _check_names(given: dict | None, known: list[str], what: str) -> None:
     import difflib
 
@@ -242,7 +252,8 @@ class Model:
         from dataclasses import replace
 
         from .runtime.analysis.linearize import linearize
-        from .runtime.initialization import InitializationError, initialize
+        from .runtime.events import EventError, initial_event, initialize_consistently
+        from .runtime.initialization import InitializationError
         from .runtime.simulate import input_function, resolve_params
 
         _check_names(params, self.system.param_names, "parameter")
@@ -264,18 +275,24 @@ class Model:
             y_end = [result[name][-1] for name in system.names]
             point = replace(system, y0=np.array(y_end), fixed=np.array(system.differential),
                             init_residual=None, init_jacobian=None, start_values=None)
+            p = _discrete_at_end(system, p, result)
+        t_point = max(t, t0)
         try:
             # the simplified system matches `point` only when no states were fixed from a run
             simplified = system.simplified if point is system else None
-            y, yp = initialize(point, max(t, t0), p, u(max(t, t0)), simplified=simplified)
-        except InitializationError as exc:
+            # The relations (which branch of each `if` acts) are held in p: they must be the
+            # ones the consistent point makes true, as a simulation starting there would take.
+            y, yp, p = initialize_consistently(point, t_point, p, u(t_point), simplified=simplified)
+            if point is system:
+                y, yp, p, _ = initial_event(system, t_point, t_point, y, yp, p, u)
+        except (InitializationError, EventError) as exc:
             raise ModelUsageError(f"cannot linearize at t = {t}: {exc}") from None
         if outputs is not None:
             from .analyses import variable_names
 
             _check_names(dict.fromkeys(outputs), variable_names(system), "variable")
         chosen = list(system.output_signals) if outputs is None else list(outputs)
-        return linearize(system, max(t, t0), y, yp, p, u(max(t, t0)), chosen)
+        return linearize(system, t_point, y, yp, p, u(t_point), chosen)
 
     def sweep(self, values, criteria=None, *, design: str = "grid", samples: int | None = None,
               seed: int | None = None, workers: int | None = None, scheduler=None, progress=True, **simulate):

@@ -155,3 +155,15 @@ def test_notebook_reprs(rlc):
     assert rlc.check()._repr_markdown_().startswith("```\nmodel RLC:")
     html = rlc.simulate(stop=0.001)._repr_html_()
     assert "<table>" in html and "<td>steps</td>" in html
+
+
+def test_linearization_takes_the_branches_the_operating_point_makes_true():
+    """The held relations (which `if` branch acts) are those of the consistent point, at the
+    start and after a simulation to t: in contact A has the spring, in flight it has none."""
+    model = mphlang.load(HERE / "models" / "ContactMass.mph")
+    m, c, d = 2.0, 800.0, 8.0
+    in_contact = [[0, 1], [-c / m, -d / m]]
+    np.testing.assert_allclose(model.linearize(t=0.0).A, in_contact, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(model.linearize(t=0.5).A, in_contact, rtol=1e-9, atol=1e-9)
+    flight = model.linearize(t=0.0, params={"x0": 0.05})
+    np.testing.assert_allclose(flight.A, [[0, 1], [0, 0]], atol=1e-9)

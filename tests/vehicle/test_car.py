@@ -117,8 +117,6 @@ def test_ride_modes_are_in_the_bands_of_a_saloon():
     assert np.all((wheels >= 10) & (wheels <= 15)), f"wheel hop {wheels} Hz"
 
 
-@pytest.mark.xfail(strict=True, reason="Model.linearize takes the tyre's `if contact and c*delta + d*ddelta > 0` "
-                                       "branch as false (no tyre stiffness in A), though the simulation has it true")
 def test_linearized_chassis_has_the_ride_modes_of_the_mass_stiffness_model():
     eigen = _passive_linearization().eigenvalues
     assert np.max(np.abs(eigen.real)) < 1e-6 * np.max(np.abs(eigen))
@@ -181,7 +179,6 @@ def _quarter_car_eigenvalues(m_body, m_wheel, k_wheel, c_wheel, k_tyre, d_tyre) 
     return np.linalg.eigvals(A)
 
 
-@pytest.mark.xfail(strict=True, reason="Model.linearize takes the tyre's if-branch as false (no tyre stiffness)")
 def test_double_wishbone_corner_matches_the_ride_models_front_corner():
     """Same static load (tests/e2e checks it from the run), body and wheel-hop modes within 3 %."""
     import mphlang
