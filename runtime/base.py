@@ -127,6 +127,14 @@ class DaeSolver:
             self.last_error = f"{exc} (c = {c:.4g}) at t={self.t:.6g}"
             return None
 
+    def note_stalled_newton(self, t: float, correction: np.ndarray, inv_scale: np.ndarray) -> None:
+        """Name, in `last_error`, the unknown whose (scaled) Newton correction was largest when the
+        iteration diverged or stalled: where the equations have no nearby solution, or one the
+        Jacobian does not describe (a kink, a steep branch), it is usually the one concerned."""
+        k = int(np.argmax(np.abs(correction) * inv_scale))
+        self.last_error = (f"Newton's corrections did not converge at t={t:.6g}, the largest in "
+                           f"`{self.system.names[k]}`")
+
     def scale(self, y: np.ndarray) -> np.ndarray:
         """Error weight denominators rtol*|y| + atol*nominal."""
         return error_scale(y, self.rtol, self.atol)

@@ -168,11 +168,13 @@ class BDF(DaeSolver):
             else:
                 rate = (norm / norm_0) ** (1.0 / m)
                 if rate > RATE_MAX:
+                    self.note_stalled_newton(t_new, delta, inv_scale)
                     return None
                 self.ss = rate / (1.0 - rate)
             if self.ss * norm <= NEWTON_TOL:
                 self.newton_iters = m + 1
                 return e
+        self.note_stalled_newton(t_new, delta, inv_scale)
         return None
 
     # ---- 4. error test ------------------------------------------------------------------------

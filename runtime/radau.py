@@ -157,6 +157,7 @@ class Radau(DaeSolver):
                 if rate >= 1 or (k >= 2 and rate ** (NEWTON_MAXITER - k) / (1 - rate) * norm > self.newton_tol):
                     if self._at_noise_floor(norm, dW, inv_scale):
                         return True, k + 1, T @ (W + dW), rate
+                    self.note_stalled_newton(self.t + h, (T @ dW)[2], inv_scale)
                     return False, k + 1, Z, rate
                 self.faccon = rate / (1 - rate)
             W = W + dW
@@ -164,6 +165,7 @@ class Radau(DaeSolver):
             if norm == 0 or self.faccon * norm < self.newton_tol:
                 return True, k + 1, Z, rate
             norm_old = norm
+        self.note_stalled_newton(self.t + h, (T @ dW)[2], inv_scale)
         return False, NEWTON_MAXITER, Z, rate
 
     def _at_noise_floor(self, norm: float, dW: np.ndarray, inv_scale: np.ndarray) -> bool:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicHermiteSpline, RegularGridInterpolator
 
-from library_support import SKIP_REASON, assert_relation, pipeline_available, series, simulate, times
+from library_support import SKIP_REASON, TEST_MODELS, assert_relation, load, pipeline_available, series, simulate, times
 
 pytestmark = pytest.mark.skipif(not pipeline_available(), reason=SKIP_REASON)
 
@@ -90,3 +90,15 @@ def test_band_limited_integrator():
     expected = np.abs(H) * np.sin(W * t[late] + np.angle(H))
     np.testing.assert_allclose(series(r, "onSine.y")[late], expected, rtol=0, atol=1e-6)
     assert np.abs(H) == pytest.approx(1 / W, rel=0.02)
+
+
+@pytest.mark.parametrize("x0", [0.0, 1.0, 3.0, 2.0])
+def test_table2d_slope_on_a_grid_point_is_the_cells(x0):
+    """Linearized at a grid point (and, for comparison, inside a cell), A = d(cubic.y)/du1 is the
+    interpolant's slope there: the node slope of the column at u2 = 0.5 (a grid point too), as
+    scipy's spline gives it, not the 0 of a clamp."""
+    model = load(str(TEST_MODELS / FILE), "BlocksControlTests.OnGridPoints")
+    a = model.linearize(t=0.0, params={"x0": x0}).A[0, 0]
+    x1, column = DATA[1:, 0], DATA[1:, 3]
+    expected = CubicHermiteSpline(x1, column, _fd_slopes(x1, column))(x0, 1)
+    assert a == pytest.approx(float(expected), rel=1e-9, abs=1e-12)

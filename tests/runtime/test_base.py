@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from runtime_problems import (heat_exact, heat_system, lag_system, linear_ode, oscillator_exact,
+from runtime_problems import (heat_exact, heat_system, lag_system, linear_ode, make_system, oscillator_exact,
                               oscillator_system)
 
 from mphlang.runtime.base import locate_events
@@ -181,3 +181,20 @@ def test_locate_events_prefilter_keeps_the_zero_cases():
     assert [k for _, k in found] == [1]
     found = locate_events(g, 0.0, 1.0, np.array([1.0, -0.5]), np.array([1.0, 0.5]))
     assert len(found) == 1 and abs(found[0][0] - 0.5) < 1e-10
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_failure_names_the_unknown_newton_could_not_settle(method):
+    """x' = 1, w = 2 x, z^2 = 1 - x: the branch z = sqrt(1 - x) ends at x = 1 (t = 1), where
+    the algebraic equation loses its solution; the failure names z, not just a step size."""
+    def residual(t, y, yp, p, u):
+        x, w, z = y
+        return np.array([yp[0] - 1, w - 2 * x, z ** 2 + x - 1])
+
+    def jacobian(t, y, yp, p, u):
+        return np.array([[0, 0, 0], [-2, 1, 0], [1, 0, 2 * y[2]]]), np.diag([1.0, 0, 0])
+
+    system = make_system(["x", "w", "z"], [True, False, False], residual, jacobian, [0, 0, 1], [1, 2, -0.5])
+    r = simulate(system, 0, 2, solver=method, rtol=1e-6, atol=1e-8)
+    assert r.status == "failed" and r.t[-1] == pytest.approx(1.0, abs=0.01)  # the last output point
+    assert "Newton's corrections did not converge" in r.message and "the largest in `z`" in r.message
