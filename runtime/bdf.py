@@ -32,6 +32,8 @@ CJ_BAND = (0.6, 1 / 0.6)  # refactorize when cj / cj_factorized leaves this band
 SLOW_NEWTON = 3  # iterations at or above which the Jacobian is re-evaluated at the next refactorization
 MAX_FAILURES = 10  # Newton or error-test failures tolerated in one step
 SS_AFTER_CJ_CHANGE = 100.0  # pessimistic rate estimate when cj changed (IDA)
+FULL_NEWTON_AFTER = 2  # Newton failures of one step after which the step tries full Newton
+FULL_NEWTON_MAXITER = 10  # iterations of that full Newton (Jacobian re-evaluated in each)
 SCALAR_TIMES = 4  # dense output at up to this many times computes its weights in Python floats
 ALPHA_S = [-sum(1.0 / j for j in range(1, k + 1)) for k in range(MAX_ORDER + 2)]  # alpha_s(k) = -sum 1/j
 
@@ -136,6 +138,41 @@ class BDF(DaeSolver):
             if self.jac_current:
                 return None
             self.refresh_jac = True
+        return None
+
+    def _full_newton(self, t_new: float, y_pred: np.ndarray, yp_pred: np.ndarray) -> np.ndarray | None:
+        """Newton with the Jacobian of each iterate; the correction e, or None.
+
+        The simplified iteration (one Jacobian, IDA's four iterations) fails at every h when the
+        algebraic equations alone are strongly nonlinear at the point (a steep table inverted in
+        a torn loop): shrinking h does not make them more linear. After FULL_NEWTON_AFTER failed
+        attempts of a step, each iterate gets its own Jacobian (quadratic convergence), with up
+        to FULL_NEWTON_MAXITER iterations, as a nested solver of the algebraic loop would do.
+        Converged by IDA's test on the estimated remaining error, rate/(1 - rate)*||delta|| <=
+        NEWTON_TOL with rate = ||delta_m|| / ||delta_{m-1}||, from the second iteration on."""
+        cj, inv_scale = self.cj, self.inv_scale
+        e = np.zeros_like(y_pred)
+        norm_old = math.inf
+        for m in range(FULL_NEWTON_MAXITER):
+            y, yp = y_pred + e, yp_pred + cj * e
+            r = self.fun(t_new, y, yp)
+            if r is None or not self.update_jacobian(t_new, y, yp):
+                return None
+            lu = self.factor(cj)
+            if lu is None:
+                return None
+            self.LU, self.cj_factorized, self.jac_current = lu, cj, True
+            delta = self.solve_lu(lu, -r)
+            e = e + delta
+            norm = wrms_norm(delta, inv_scale)
+            if not math.isfinite(norm):
+                return None
+            rate = norm / norm_old
+            if m > 0 and rate < 1.0 and rate / (1.0 - rate) * norm <= NEWTON_TOL:
+                self.newton_iters = FULL_NEWTON_MAXITER  # the next step re-evaluates the Jacobian
+                return e
+            norm_old = norm
+        self.note_stalled_newton(t_new, delta, inv_scale)
         return None
 
     def _newton(self, t_new: float, y_pred: np.ndarray, yp_pred: np.ndarray) -> np.ndarray | None:
@@ -279,6 +316,8 @@ class BDF(DaeSolver):
             t_new = self.t + self.h
             y_pred, yp_pred = self._predict()
             e = self._correct(t_new, y_pred, yp_pred)
+            if e is None and n_newton_fail >= FULL_NEWTON_AFTER:
+                e = self._full_newton(t_new, y_pred, yp_pred)
             if e is None:
                 self._restore()
                 self.rejected += 1

@@ -198,3 +198,27 @@ def test_failure_names_the_unknown_newton_could_not_settle(method):
     r = simulate(system, 0, 2, solver=method, rtol=1e-6, atol=1e-8)
     assert r.status == "failed" and r.t[-1] == pytest.approx(1.0, abs=0.01)  # the last output point
     assert "Newton's corrections did not converge" in r.message and "the largest in `z`" in r.message
+
+
+@pytest.mark.parametrize("full_newton_after", [2, 100])
+def test_bdf_step_falls_back_to_full_newton_when_the_algebraic_part_is_far_off(monkeypatch, full_newton_after):
+    """x' = -x, z^3 + z = 2 + x from z = 10 (x = 0, so z = 1): the algebraic equation's mismatch
+    does not shrink with h, and Newton with the Jacobian of z = 10 (slope 301 against 4 at the
+    solution) contracts too slowly at any step size. The full-Newton fallback converges in one
+    step; without it (FULL_NEWTON_AFTER = 100) the step fails."""
+    from mphlang.runtime import bdf
+
+    def residual(t, y, yp, p, u):
+        return np.array([yp[0] + y[0], y[1] ** 3 + y[1] - 2 - y[0]])
+
+    def jacobian(t, y, yp, p, u):
+        return np.array([[1, 0], [-1, 3 * y[1] ** 2 + 1]]), np.diag([1.0, 0])
+
+    monkeypatch.setattr(bdf, "FULL_NEWTON_AFTER", full_newton_after)
+    system = make_system(["x", "z"], [True, False], residual, jacobian, [0, 10.0], [0, 0])
+    solver = bdf.BDF(system, 0.0, system.y0, system.yp0, 1.0, rtol=1e-6, atol=1e-8)
+    message = solver.step()
+    if full_newton_after == 2:
+        assert message is None and solver.y[1] == pytest.approx(1.0, abs=1e-7)
+    else:
+        assert "Newton iteration failed repeatedly" in message and "`z`" in message
