@@ -15,7 +15,14 @@ from mphlang.compiler.flatten import flatten
 from mphlang.lang.parser import parse_file
 
 ROOT = Path(__file__).resolve().parents[3]
-MODELS = sorted((ROOT / "models").rglob("*.mph"))
+MODELS = sorted(path for path in (ROOT / "models").rglob("*.mph")
+                if parse_file(path).classes[0].restriction != "package")
+"""The example models (a file holding a package of parts, models/vehicle/Car.mph, is not one)."""
+TOO_LARGE = {"vehicle/SemiActiveCar.mph", "vehicle/HydraulicCar.mph"}
+"""The full cars flatten to 2 MB each (5900 parameters, mostly damper tables and road harmonics),
+too much for a reviewable golden: their structure goldens are kept, and their parts' flat output
+is in the goldens of DamperRig and DoubleWishbone."""
+MODELS = [path for path in MODELS if str(path.relative_to(ROOT / "models")) not in TOO_LARGE]
 
 
 @pytest.mark.parametrize("path", MODELS, ids=[str(p.relative_to(ROOT / "models")) for p in MODELS])

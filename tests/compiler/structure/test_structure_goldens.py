@@ -18,7 +18,9 @@ from mphlang.compiler.structure.analyze import analyze
 from mphlang.lang.parser import parse_file
 
 ROOT = Path(__file__).resolve().parents[3]
-MODELS = sorted((ROOT / "models").rglob("*.mph"))
+MODELS = sorted(path for path in (ROOT / "models").rglob("*.mph")
+                if parse_file(path).classes[0].restriction != "package")
+"""The example models (a file holding a package of parts, models/vehicle/Car.mph, is not one)."""
 GOLDENS = Path(__file__).resolve().parent / "goldens"
 
 
