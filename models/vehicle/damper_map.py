@@ -27,11 +27,12 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import os
-import re
 import sys
 from pathlib import Path
 
 import numpy as np
+
+import generated
 
 HERE = Path(__file__).resolve().parent
 RIG = HERE / "DamperRig.mph"
@@ -188,10 +189,7 @@ def section(forces: np.ndarray, currents: np.ndarray) -> str:
 
 def replace_section(text: str, new: str) -> str:
     """`text` with its generated damper-map section replaced by `new`."""
-    pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.S)
-    if not pattern.search(text):
-        raise ValueError(f"{CAR.name} has no `{BEGIN.strip()}` ... `{END.strip()}` section")
-    return pattern.sub(lambda _: new, text, count=1)
+    return generated.replace_section(text, new, BEGIN, END)
 
 
 def plot(table: np.ndarray, output: Path) -> None:

@@ -26,11 +26,12 @@ wheelbase/speed later; the model fades each track in over its first FADE_LENGTH 
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
 
 import numpy as np
+
+import generated
 
 CAR = Path(__file__).resolve().with_name("Car.mph")
 SEED = 1
@@ -127,10 +128,7 @@ def section(seed: int = SEED) -> str:
 
 def replace_section(text: str, new: str) -> str:
     """`text` with its generated road section replaced by `new`."""
-    pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.S)
-    if not pattern.search(text):
-        raise ValueError(f"{CAR.name} has no `{BEGIN.strip()}` ... `{END.strip()}` section")
-    return pattern.sub(lambda _: new, text, count=1)
+    return generated.replace_section(text, new, BEGIN, END)
 
 
 def plot(road: dict, output: Path) -> None:

@@ -43,8 +43,8 @@ needs_pipeline = pytest.mark.skipif(not _pipeline_available(),
                                     reason="the compiler pipeline (mphlang.load) has not landed on this branch yet")
 
 PIPELINE_BUGS: dict[str, str] = {
-    "vehicle/HydraulicCar.mph": "the BDF Newton iteration fails at t = 0.25 s (h = 5e-10) with the hydraulic "
-                                "dampers' check valves switching (issue 16, open)",
+    "vehicle/HydraulicCar.mph": "0.8 s take 400 s: the 16 check valves' events and kHz pressure modes "
+                                "(models/vehicle/README, issue 16, open); too slow for the suite",
 }
 """Models held back by a known pipeline bug (they run with MPH_LIBRARY_TESTS=1): the reason."""
 
