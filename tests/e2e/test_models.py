@@ -69,11 +69,16 @@ HORIZONS: dict[str, float] = {
 """Stop times shorter than the experiment annotation's, where the check loses nothing."""
 
 
+SLOW = {"vehicle/SemiActiveCar.mph"}
+"""Models whose compile alone is over 20 s (the car: 1309 equations, 38 s; shared with tests/vehicle)."""
+
+
 def _model_params() -> list:
-    """Every model of CHECKS, those of PIPELINE_BUGS skipped unless MPH_LIBRARY_TESTS=1."""
+    """Every model of CHECKS, those of PIPELINE_BUGS skipped unless MPH_LIBRARY_TESTS=1, SLOW marked slow."""
     gated = os.environ.get("MPH_LIBRARY_TESTS") != "1"
-    return [pytest.param(name, marks=pytest.mark.skipif(gated and name in PIPELINE_BUGS,
-                                                        reason=PIPELINE_BUGS.get(name, "")))
+    return [pytest.param(name, marks=[pytest.mark.skipif(gated and name in PIPELINE_BUGS,
+                                                         reason=PIPELINE_BUGS.get(name, ""))]
+                         + ([pytest.mark.slow] if name in SLOW else []))
             for name in sorted(CHECKS)]
 
 

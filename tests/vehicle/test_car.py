@@ -24,7 +24,8 @@ import scipy.linalg
 
 from library_support import MODELS, SKIP_REASON, example_result, pipeline_available, series, times
 
-pytestmark = pytest.mark.skipif(not pipeline_available(), reason=SKIP_REASON)
+pytestmark = [pytest.mark.skipif(not pipeline_available(), reason=SKIP_REASON),
+              pytest.mark.slow]  # they share the car's compile, 38 s
 
 VEHICLE = MODELS / "vehicle"
 TEST_MODELS = Path(__file__).resolve().parent / "models" / "VehicleTests.mph"
