@@ -322,7 +322,8 @@ def _rates(equations, unknown: set) -> dict[str, str]:
             continue
         unit = [_unit_term(term, unknown | {x for x in term.free_symbols if symbolic.is_der(x)}) for term in terms]
         symbols = [symbol for _, symbol in unit]
-        if None in symbols or unit[0][0] != -unit[1][0]:
+        # `is None`, not `None in`: comparing a symengine value with None imports sympy (0.5 s)
+        if any(symbol is None for symbol in symbols) or unit[0][0] != -unit[1][0]:
             continue
         plain = [x for x in symbols if not symbolic.is_der(x)]
         derivative = [x for x in symbols if symbolic.is_der(x)]

@@ -36,3 +36,21 @@ def test_a_cache_hit_loads_no_compiler(tmp_path, monkeypatch):
     report = json.loads(done.stdout.strip().splitlines()[-1])
     assert report["status"] == "success"
     assert report["loaded"] == []
+
+
+COMPILE_PROBE = """
+import json, sys, mphlang
+result = mphlang.load(sys.argv[1]).simulate(stop=1e-3)
+print(json.dumps({"status": result.status, "sympy": "sympy" in sys.modules}))
+"""
+
+
+def test_a_compile_does_not_import_sympy(tmp_path):
+    """The compiler works on symengine alone: sympy costs 0.5 s to import, and a comparison of a
+    symengine value with a Python object (`None in [x, y]`) pulls it in through symengine's
+    sympify; an empty cache must not pay for that."""
+    done = subprocess.run([sys.executable, "-c", COMPILE_PROBE, str(MODEL)], capture_output=True, text=True,
+                          timeout=120, env={**os.environ, "MPH_CACHE_DIR": str(tmp_path / "empty")})
+    assert done.returncode == 0, done.stderr[-2000:]
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report == {"status": "success", "sympy": False}
