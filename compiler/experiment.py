@@ -8,10 +8,14 @@ integrated or allocated: `settings_problems` is the one list of rules for both.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from ..lang import ast, limits
+from ..lang import limits
 from ..lang.limits import element_count_text
-from ..lang.source import Span
+
+if TYPE_CHECKING:  # for annotations only: a cached model's run checks settings without the AST (50 ms)
+    from ..lang import ast
+    from ..lang.source import Span
 
 KNOWN = ("StartTime", "StopTime", "Tolerance", "Interval")
 """The experiment settings `mph simulate` reads (others are parsed and ignored, as Modelica tools do)."""

@@ -219,7 +219,7 @@ class Model:
                  params: dict | None = None, inputs: dict | None = None):
         """The simulation settings (`runtime.analysis.runs.RunSettings`) with the experiment's defaults;
         ModelUsageError for an unknown, structural or bound parameter or an unknown input."""
-        from .runtime.analysis.runs import RunSettings
+        from .runtime.analysis.settings import RunSettings
         from .runtime.simulate import solver_class
 
         system = self.system

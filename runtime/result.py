@@ -8,7 +8,6 @@ import os
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.io
 
 STATUSES = ("success", "failed", "terminated", "interrupted")  # the values `status` can take
 
@@ -123,6 +122,8 @@ class SimulationResult:
         data_1 = np.vstack([np.asarray(t_bounds)[None, :], np.repeat(self.params[:, None], 2, axis=1)])
         data_2 = np.vstack([self.t[None, :], self.trajectories])
         descriptions = [self.descriptions.get(name, "") for name in all_names]
+        import scipy.io  # here: only .mat files need it, and it costs start-up time
+
         scipy.io.savemat(path, {
             "Aclass": _char_matrix(["Atrajectory", "1.1", "", "binTrans"]),
             "name": np.ascontiguousarray(_char_matrix(all_names).T),
@@ -209,6 +210,8 @@ def _read_csv_columns(path: str) -> tuple[np.ndarray, list[str], np.ndarray]:
 def _read_mat_columns(path: str):
     """(t, trajectory names, rows, parameter names, parameter values) of a v4 result file."""
     try:
+        import scipy.io
+
         mat = scipy.io.loadmat(path, chars_as_strings=False)
         names = ["".join(col).rstrip() for col in mat["name"].T]
         info = mat["dataInfo"]
@@ -236,6 +239,8 @@ def _read_mat_columns(path: str):
 
 def read_mat(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read a v4 result file written by `to_mat` (or Dymola / OpenModelica) into {name: values}."""
+    import scipy.io
+
     mat = scipy.io.loadmat(path, chars_as_strings=False)
     names = ["".join(col).rstrip() for col in mat["name"].T]
     info = mat["dataInfo"]

@@ -18,7 +18,7 @@ import os
 import pickle
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Iterable
 
 import numpy as np
@@ -26,26 +26,10 @@ import numpy as np
 from ..simulate import simulate
 from ..system import DAESystem
 from .criteria import CriterionError, evaluate_all
+from .settings import RunSettings
 
 TASKS_PER_WORKER = 8  # runs are sent in chunks: about this many chunks per worker balance the load
 _SYSTEMS: dict[str, DAESystem] = {}  # per process: digest of the generated source -> its system
-
-
-@dataclass(frozen=True)
-class RunSettings:
-    """The arguments of `runtime.simulate.simulate` shared by every run of a study."""
-
-    t0: float
-    t1: float
-    solver: str = "bdf"
-    rtol: float = 1e-6
-    atol: float = 1e-8
-    interval: float | None = None
-    points: int | None = None
-    params: dict = field(default_factory=dict)
-    """Parameter values of every run (a run's own values override them)."""
-    inputs: dict = field(default_factory=dict)
-    """Top-level inputs: a constant, a (times, values) table or a function of t."""
 
 
 @dataclass(frozen=True)
