@@ -288,6 +288,10 @@ class Flattener:
         variability = _variability(leaf)
         binding = self._binding(leaf) if mod.binding is not None else None
         is_fixed_kind = variability in (Variability.PARAMETER, Variability.CONSTANT)
+        if is_fixed_kind and isinstance(binding, np.ndarray):  # a leaf is one scalar (arrays have elements)
+            self.error("EF008", f"binding of scalar `{leaf.path}` is an array of size {list(binding.shape)}",
+                       mod.binding.expr.span or leaf.span)
+            binding = None
         if isinstance(binding, str) and not (is_fixed_kind and leaf.cls.name == "String"):
             self._string_binding(leaf, binding)
             binding = None

@@ -285,7 +285,7 @@ def _matching(system_graph, equations, solve_for):
         notes = [Note(f"{equations[e].text or equations[e].residual} [{equations[e].origin.describe()}]",
                       equations[e].span) for e in unmatched[:12]]
         raise error("ES003", "after index reduction the system is still singular: these equations "
-                             "have no variable left to determine", None, *notes)
+                             "have no variable left to determine", equations[unmatched[0]].span, *notes)
     return result
 
 
