@@ -193,16 +193,18 @@ def _is_regular(base, space) -> bool:
     return base.n_eqs == space.n_base and maximum_matching(base).size == space.n_base
 
 
-def _reduced_singular_error(base, space, equations):
-    """ES001 from the DM parts of the alias-reduced equations (each derivative merged into its variable)."""
+def _reduced_singular_error(base, space, equations, flat: FlatModel):
+    """ES001 from the DM parts of the alias-reduced equations (each derivative merged into its variable),
+    located at the first over-determined equation in the user's file (else the first, else the model)."""
     parts = dm.dulmage_mendelsohn(base)
     notes = [Note(f"over-determined: {equations[e].equation_text()} [{equations[e].origin.describe()}]",
                   equations[e].span) for e in parts.over_eqs[:12]]
     free = [space.base_name(v) for v in parts.under_vars]
     if free:
         notes.append(Note("under-determined variables (no equation decides them): " + ", ".join(free[:20])))
+    span = diagnose.user_first([equations[e].span for e in parts.over_eqs], flat)
     return error("ES001", f"the model is structurally singular: {base.n_eqs} equations for {space.n_base} "
-                          "unknowns", None, *notes)
+                          "unknowns", span, *notes)
 
 
 def _check_regular(bigraph, space, continuous, aliases) -> None:
@@ -218,7 +220,7 @@ def _check_regular(bigraph, space, continuous, aliases) -> None:
         return
     diagnose.check_references(continuous, aliases)
     found = diagnose.singular_error(continuous)
-    raise found if found.diagnostics else _reduced_singular_error(base, space, list(aliases.equations))
+    raise found if found.diagnostics else _reduced_singular_error(base, space, list(aliases.equations), continuous)
 
 
 def _singular_error(exc, space, equations):

@@ -109,7 +109,7 @@ def _variable_phrase(variable) -> str:
     return f"`{variable.name}`{owner}"
 
 
-def _user_first(spans, flat: FlatModel) -> Span | None:
+def user_first(spans, flat: FlatModel) -> Span | None:
     """The first span in the user's model file, else the first at all."""
     spans = [s for s in spans if s is not None]
     home = flat.span.file if flat.span else None
@@ -121,7 +121,7 @@ def _over_diagnostic(over, over_vars, flat) -> Diagnostic:
     variables = ", ".join(f"`{v.name}`" for v in over_vars[:20]) or "no unknowns at all"
     message = (f"over-determined: these {len(over)} equations determine only {len(over_vars)} "
                f"variables ({variables})")
-    span = _user_first([eq.span for eq in over], flat)
+    span = user_first([eq.span for eq in over], flat)
     notes = [_equation_note(eq) for eq in over[:MAX_LISTED] if eq.span != span or eq is not over[0]]
     notes.append(Note("remove one of them or add the unknown it should determine"))
     return Diagnostic("ES001", message, span, tuple(notes))
@@ -131,7 +131,7 @@ def _under_diagnostic(under, under_eqs, flat) -> Diagnostic:
     listed = ", ".join(_variable_phrase(v) for v in under[:20])
     counts = f" ({len(under_eqs)} equations for {len(under)} variables)" if under_eqs else ""
     message = f"under-determined: no equation is left to determine {listed}{counts}"
-    span = _user_first([v.span for v in under], flat)
+    span = user_first([v.span for v in under], flat)
     notes = [Note(f"`{v.name}` is declared here", v.span) for v in under[:MAX_LISTED] if v.span != span]
     notes += [_equation_note(eq) for eq in under_eqs[:MAX_LISTED]]
     return Diagnostic("ES006", message, span, tuple(notes))
@@ -156,7 +156,7 @@ def _open_connector_diagnostic(connectors, over, under, flat) -> Diagnostic:
     notes = [_equation_note(eq) for eq in over[:MAX_LISTED]]
     notes += [Note(f"undetermined: {_variable_phrase(v)}", v.span) for v in under[:MAX_LISTED]]
     notes.append(Note(f"connect {listed} (or remove component `{owners[0]}`)"))
-    span = _declaration_span(owners[0], flat) or _user_first([eq.span for eq in over], flat)
+    span = _declaration_span(owners[0], flat) or user_first([eq.span for eq in over], flat)
     return Diagnostic("ES005", message, span, tuple(notes))
 
 
@@ -271,7 +271,7 @@ def _reference_diagnostic(group: list[str], flat: FlatModel, aliases) -> Diagnos
     components = sorted({c.rsplit(".", 1)[0] if _is_connector(c, flat) else c for c in components})
     connections = [eq for eq in flat.equations if eq.origin.kind == OriginKind.CONNECTION
                    and {s.name for s in eq.residual.free_symbols} & members]
-    span = _user_first([eq.span for eq in connections], flat)
+    span = user_first([eq.span for eq in connections], flat)
     listed = ", ".join(components[:20])
     shown = ", ".join(f"`{n}`" for n in group[:12])
     if all(n.endswith(".v") for n in group):

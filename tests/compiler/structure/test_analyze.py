@@ -81,5 +81,5 @@ def test_regularity_check_of_the_reduced_equations_lists_the_singular_parts():
     aliases = eliminate_aliases(flat)
     space = reassemble.VariableSpace.build(flat, aliases)
     bigraph = space.graph([eq.residual for eq in aliases.equations])
-    text = str(_reduced_singular_error(space.base_graph(bigraph), space, list(aliases.equations)))
+    text = str(_reduced_singular_error(space.base_graph(bigraph), space, list(aliases.equations), flat))
     assert "ES001" in text and "no equation decides them): z" in text
