@@ -288,9 +288,9 @@ class Flattener:
         variability = _variability(leaf)
         binding = self._binding(leaf) if mod.binding is not None else None
         is_fixed_kind = variability in (Variability.PARAMETER, Variability.CONSTANT)
-        if is_fixed_kind and isinstance(binding, np.ndarray):  # a leaf is one scalar (arrays have elements)
-            self.error("EF008", f"binding of scalar `{leaf.path}` is an array of size {list(binding.shape)}",
-                       mod.binding.expr.span or leaf.span)
+        problem = _value_problem(binding, leaf.cls.name) if is_fixed_kind else None
+        if problem:
+            self.error("EF008", f"the binding of `{leaf.path}` {problem}", mod.binding.expr.span or leaf.span)
             binding = None
         if isinstance(binding, str) and not (is_fixed_kind and leaf.cls.name == "String"):
             self._string_binding(leaf, binding)
@@ -337,6 +337,10 @@ class Flattener:
         value = self._convert_bound(bound)
         if name in ("unit", "displayUnit", "quantity"):
             return value if isinstance(value, str) else str(value)
+        problem = _value_problem(value, leaf.cls.name)
+        if problem:
+            self.error("EF008", f"the `{name}` of `{leaf.path}` {problem}", bound.expr.span or leaf.span)
+            return None
         return value
 
     def _binding(self, leaf: Instance):
@@ -1026,3 +1030,14 @@ def _unique(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
 def _location(diag: Diagnostic) -> tuple:
     span = diag.span
     return (span.file, span.line, span.col) if span else ("", 0, 0)
+
+
+def _value_problem(value, type_name: str) -> str | None:
+    """Why `value` cannot be the value of one scalar of predefined type `type_name` (None if it can):
+    an array (a leaf is one element: arrays have elements), or a Boolean for a Real or Integer."""
+    if isinstance(value, np.ndarray):
+        return f"is an array of size {list(value.shape)}, not one scalar"
+    if type_name in ("Real", "Integer") and isinstance(value, se.Basic) and api.is_boolean(value):
+        return f"is a Boolean expression, not a {type_name}"
+    return None
+
