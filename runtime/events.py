@@ -38,6 +38,9 @@ import numpy as np
 from .initialization import initialize
 from .system import DAESystem
 
+ARITHMETIC = (ArithmeticError, ValueError)
+"""What a generated when-clause raises on a value outside its domain (a division by zero, a math
+domain error): a failure of the run, located at the clause, not an internal error."""
 MAX_ITERATIONS = 20  # event iterations before declaring the discrete equations non-convergent
 CHATTER_COUNT = 50  # this many events ...
 CHATTER_SPAN = 1e-6  # ... within this fraction of the simulated interval is chattering or Zeno behaviour
@@ -204,7 +207,13 @@ class EventHandler:
         new_y, new_p, message = y.copy(), p.copy(), None
         flag = {"initial": True} if initial else {}
         for k in fired:
-            ky, kp, text = self.system.when_actions[k](t, y, yp, p, self.u(t), pre_p, **flag)
+            try:
+                ky, kp, text = self.system.when_actions[k](t, y, yp, p, self.u(t), pre_p, **flag)
+            except ARITHMETIC as exc:  # a division by zero in an assignment: the run fails, results kept
+                location = self.system.when_info[k].get("location", "") if k < len(self.system.when_info) else ""
+                where = f" at {location}" if location else ""
+                raise EventError(f"error[ER013]: the `when` clause{where} cannot be evaluated at t={t:.10g}: "
+                                 f"{_arithmetic_text(exc)}") from None
             changed_y = ky != y
             changed_p = kp != p
             new_y[changed_y], new_p[changed_p] = ky[changed_y], kp[changed_p]
@@ -226,3 +235,10 @@ class EventHandler:
                 f"{self.recent[-1] - self.recent[0]:.3g} s, the last caused by {cause}. "
                 "hint: add hysteresis, wrap the relation in noEvent(...) if it needs no event, "
                 "or use a smoothed law")
+
+
+def _arithmetic_text(exc: Exception) -> str:
+    """`division by zero` for Python's `float division by zero`, else the exception's own words."""
+    text = str(exc) or type(exc).__name__
+    return "division by zero" if "division by zero" in text else text
+

@@ -48,3 +48,15 @@ def test_failed_assert_stops_with_message_time_and_source_line(solver):
     t, x = np.asarray(result.t), np.asarray(result["x"])
     assert t[-1] <= result.t_reached and np.all(x <= 4.0 + 1e-6)
     np.testing.assert_allclose(x, np.exp(t), rtol=1e-6)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_a_when_clause_that_cannot_be_evaluated_fails_the_run_at_its_line(solver):
+    result = fixture("WhenDivision.mph").simulate(solver=solver)
+    assert result.status == "failed"
+    assert result.message.startswith("error[ER013]: the `when` clause at ")
+    assert "WhenDivision.mph:11:3" in result.message and "t=0.25" in result.message
+    assert "division by zero" in result.message
+    t, x = np.asarray(result.t), np.asarray(result["x"])
+    assert t[-1] <= 0.25 + 1e-12 and len(t) > 20
+    np.testing.assert_allclose(x, t, atol=1e-9)
