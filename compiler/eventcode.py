@@ -104,11 +104,15 @@ def _time_event_function(time_events, printer) -> str:
     for event in time_events:
         text = f"time event {event.description}" + (f" at {event.location}" if event.location else "")
         instant = printer.print(event.instant)
+        where = f" ({event.location})" if event.location else ""
         if event.interval is None:
             lines.append(f"    at = {instant}")
         else:
             interval = printer.print(event.interval)
             lines += [f"    start, step = {instant}, {interval}",
+                      "    if not step > 0:  # a parameter set to 0 or less (a literal is refused by the compiler)",
+                      f"        raise ValueError('error[ER014]: the interval of ' + {event.description!r} + ' is ' "
+                      f"+ format(step, 'g') + '; it must be positive' + {where!r})",
                       "    at = start if t < start - margin else start + (math.floor((t - start) / step + 1e-9) + 1) * step"]
         lines.append(f"    if t + margin < at < best:\n        best, label = at, {text!r}")
     lines.append("    return (best, label) if labelled else best")

@@ -65,10 +65,24 @@ def update_relations(system: DAESystem, t, y, yp, p, u, initial: bool = False) -
     return p
 
 
+def check_schedule(system: DAESystem, t0: float, p) -> None:
+    """EventError ER014 when a `sample` interval (an expression of parameters) is not positive
+    for the parameter values `p`: the schedule is checked before anything evaluates `sample`."""
+    if system.next_time_event is None:
+        return
+    try:
+        system.next_time_event(t0, p, True)
+    except ValueError as exc:
+        if not str(exc).startswith("error[ER014]"):
+            raise
+        raise EventError(str(exc)) from None
+
+
 def initialize_consistently(system: DAESystem, t0: float, p, u,
                             simplified: DAESystem | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(y, y', p) at t0 with the relations held at values that agree with the solution found
     (initial() is true in the initialization problem)."""
+    check_schedule(system, t0, p)
     y, yp = np.asarray(system.y0, float), np.zeros(system.n)
     p = update_relations(system, t0, y, yp, p, u, initial=True)
     for _ in range(MAX_ITERATIONS):

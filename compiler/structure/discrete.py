@@ -53,6 +53,12 @@ def eliminate_discrete_definitions(flat: FlatModel) -> tuple[FlatModel, dict[str
             found = True
             coefficient = se.expand(_collapse(symbolic.differentiate(residual, target)))  # +-1
             value = se.expand(target - residual / coefficient)
+            if symbolic.pre(target) in value.free_symbols:
+                # d = f(pre(d)) outside a when-clause has memory, so d is not a function of the
+                # continuous state; between events it would be a fixed point of f, at an event a loop
+                raise error("EF121", f"`{target.name}` is defined from its own `pre({target.name})` outside a "
+                                     "`when` clause; a discrete variable with memory is assigned in a `when` "
+                                     f"clause (`when condition then {target.name} = ...; end when;`)", eq.span)
             definitions[target.name] = Alias(target.name, None, value=value)
             mapping = {k: substitute(v, {target: value, symbolic.pre(target): value}) for k, v in mapping.items()}
             mapping[target] = mapping[symbolic.pre(target)] = value

@@ -60,3 +60,12 @@ def test_a_when_clause_that_cannot_be_evaluated_fails_the_run_at_its_line(solver
     t, x = np.asarray(result.t), np.asarray(result["x"])
     assert t[-1] <= 0.25 + 1e-12 and len(t) > 20
     np.testing.assert_allclose(x, t, atol=1e-9)
+
+
+def test_a_sample_interval_set_to_zero_fails_before_the_run_at_the_sample():
+    model = fixture("SampleEvery.mph")
+    assert model.simulate().status == "success"
+    result = model.simulate(params={"Ts": 0.0})
+    assert result.status == "failed" and result.t_reached == 0.0
+    assert result.message.startswith("error[ER014]: the interval of sample(0, Ts) is 0; it must be positive")
+    assert "SampleEvery.mph:9:3" in result.message
