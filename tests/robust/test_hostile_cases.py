@@ -42,22 +42,26 @@ def located(message: str, path: Path, code: str, line: int) -> bool:
     return f"{path}:{line}:" in message and f"error[{code}]" in message
 
 
+def refused(tmp_path: Path, text: str, code: str, line: int, model: str | None = None) -> str:
+    """The rendered CompileError of checking `text` as a file, asserted to be `code` at `line`."""
+    path = write(tmp_path, text)
+    message = compile_error(path, model)
+    assert located(message, path, code, line), message
+    return message
+
+
 # ---------------------------------------------------------------- 1, 2, 7: values that are no numbers
 
 
 def test_01_parameter_sqrt_of_minus_one(tmp_path):
-    path = write(tmp_path, "model M\n  parameter Real p = sqrt(-1);\n  Real x(start = 1, fixed = true);\n"
-                           "equation\n  der(x) = -p*x;\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EF101", 2)
+    message = refused(tmp_path, "model M\n  parameter Real p = sqrt(-1);\n  Real x(start = 1, fixed = true);\n"
+                      "equation\n  der(x) = -p*x;\nend M;\n", "EF101", 2)
     assert "`sqrt(-1)` is not a real number" in message
 
 
 def test_01_parameter_sqrt_of_a_negative_parameter(tmp_path):
-    path = write(tmp_path, "model M\n  parameter Real q = -1;\n  parameter Real p = sqrt(q);\n"
-                           "  Real x(start = 1, fixed = true);\nequation\n  der(x) = -p*x;\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EI005", 3)
+    message = refused(tmp_path, "model M\n  parameter Real q = -1;\n  parameter Real p = sqrt(q);\n"
+                      "  Real x(start = 1, fixed = true);\nequation\n  der(x) = -p*x;\nend M;\n", "EI005", 3)
     assert "the value of `p` is not a real number" in message
 
 
@@ -70,17 +74,14 @@ def test_02_stop_time_log_of_zero(tmp_path):
 
 
 def test_07_ragged_array(tmp_path):
-    path = write(tmp_path, "model M\n  parameter Real a[2, 2] = {{1, 2}, {3}};\n  Real x = time;\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EF106", 2)
+    message = refused(tmp_path, "model M\n  parameter Real a[2, 2] = {{1, 2}, {3}};\n  Real x = time;\nend M;\n",
+                      "EF106", 2)
     assert "equal sizes" in message and "[2]" in message and "[1]" in message
 
 
 def test_07_range_to_infinity(tmp_path):
-    path = write(tmp_path, "model M\n  Real x;\nequation\n  for i in 1:1e309 loop\n    x = time;\n"
-                           "  end for;\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EP019", 4)
+    message = refused(tmp_path, "model M\n  Real x;\nequation\n  for i in 1:1e309 loop\n    x = time;\n"
+                      "  end for;\nend M;\n", "EP019", 4)
     assert "the number `1e309` is too large" in message
 
 
@@ -93,17 +94,13 @@ def test_07_range_to_a_huge_bound(tmp_path):
 
 def test_07_very_long_unknown_name(tmp_path):
     name = "a" * 300
-    path = write(tmp_path, f"model M\n  {name}.Thing t;\n  Real x = time;\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EN001", 2)
+    message = refused(tmp_path, f"model M\n  {name}.Thing t;\n  Real x = time;\nend M;\n", "EN001", 2)
     assert f"unknown name `{name}`" in message
 
 
 def test_07_when_against_an_imaginary_number(tmp_path):
-    path = write(tmp_path, "model M\n  Real h = time;\n  discrete Real k(start = 0);\nequation\n"
-                           "  when h < sqrt(-1) then\n    k = 1;\n  end when;\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EF101", 5)
+    message = refused(tmp_path, "model M\n  Real h = time;\n  discrete Real k(start = 0);\nequation\n"
+                      "  when h < sqrt(-1) then\n    k = 1;\n  end when;\nend M;\n", "EF101", 5)
     assert "`sqrt(-1)` is not a real number" in message
 
 
@@ -120,10 +117,8 @@ def test_03_thousand_term_sum_compiles_and_simulates(tmp_path):
 
 
 def test_03_thousand_nested_parentheses(tmp_path):
-    path = write(tmp_path, "model M\n  Real x;\nequation\n  x = " + "(" * 1000 + "time" + ")" * 1000
-                 + ";\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EP018", 4)
+    message = refused(tmp_path, "model M\n  Real x;\nequation\n  x = " + "(" * 1000 + "time" + ")" * 1000
+                      + ";\nend M;\n", "EP018", 4)
     assert "nested too deeply" in message
 
 
@@ -139,38 +134,28 @@ def test_03_two_thousand_deep_extends_chain(tmp_path):
 
 
 def test_04_billion_element_array(tmp_path):
-    path = write(tmp_path, "model M\n  Real arr[1000000000];\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EI012", 2)
+    message = refused(tmp_path, "model M\n  Real arr[1000000000];\nend M;\n", "EI012", 2)
     assert "`arr` would have 1,000,000,000 elements; the limit is 1,000,000" in message
 
 
 def test_04_model_containing_itself(tmp_path):
-    path = write(tmp_path, "model M\n  M m;\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EI010", 2)
+    message = refused(tmp_path, "model M\n  M m;\nend M;\n", "EI010", 2)
     assert "containment cycle: `M` contains `m` of class `M`" in message
 
 
 def test_04_mutual_containment_names_the_chain(tmp_path):
-    path = write(tmp_path, "package P\n  model A\n    B b;\n  end A;\n  model B\n    A a;\n  end B;\n"
-                           "  model Top\n    A a;\n  end Top;\nend P;\n")
-    message = compile_error(path, "P.Top")
-    assert located(message, path, "EI010", 6)
+    message = refused(tmp_path, "package P\n  model A\n    B b;\n  end A;\n  model B\n    A a;\n  end B;\n"
+                      "  model Top\n    A a;\n  end Top;\nend P;\n", "EI010", 6, model="P.Top")
     assert "`P.A` contains `b` of class `P.B`, which contains `a` of class `P.A`" in message
 
 
 def test_04_connector_containing_itself(tmp_path):
-    path = write(tmp_path, "connector C\n  Real v;\n  C c;\nend C;\n")
-    message = compile_error(path, "C")
-    assert located(message, path, "EI010", 3)
+    refused(tmp_path, "connector C\n  Real v;\n  C c;\nend C;\n", "EI010", 3, model="C")
 
 
 def test_05_hundred_million_iterations(tmp_path):
-    path = write(tmp_path, "model M\n  Real x;\nequation\n  for i in 1:100000000 loop\n    x = time;\n"
-                           "  end for;\nend M;\n")
-    message = compile_error(path)
-    assert located(message, path, "EI012", 4)
+    message = refused(tmp_path, "model M\n  Real x;\nequation\n  for i in 1:100000000 loop\n    x = time;\n"
+                      "  end for;\nend M;\n", "EI012", 4)
     assert "the range 1:100000000 has 100,000,000 elements" in message
 
 
