@@ -15,7 +15,7 @@ import symengine as se
 
 from ...lang.diagnostics import error
 from .. import symbolic
-from ..flat import FlatModel, Variability
+from ..flat import FlatModel, OriginKind, Variability
 from .alias import Alias, substitute
 from .. import symengine_api as api
 
@@ -53,6 +53,12 @@ def eliminate_discrete_definitions(flat: FlatModel) -> tuple[FlatModel, dict[str
             found = True
             coefficient = se.expand(_collapse(symbolic.differentiate(residual, target)))  # +-1
             value = se.expand(target - residual / coefficient)
+            declared = flat.variables.get(target.name)
+            if declared is not None and declared.type_name == "Real" and eq.origin.kind != OriginKind.CONNECTION:
+                raise error("EF122", f"`{target.name}` is declared `discrete Real`, so it is assigned in a `when` "
+                                     "clause, not by an equation that holds at all times (MLS §4.4.4); drop "
+                                     "`discrete` or write the equation inside `when condition then ... end when;`",
+                            eq.span)
             if symbolic.pre(target) in value.free_symbols:
                 # d = f(pre(d)) outside a when-clause has memory, so d is not a function of the
                 # continuous state; between events it would be a fixed point of f, at an event a loop
