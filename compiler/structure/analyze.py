@@ -60,7 +60,35 @@ def analyze(flat: FlatModel, timer=None) -> StructuredDAE:
     values = step("start_point", reassemble.start_point, flat, aliases, space)
     priority = [STATE_PRIORITY.get(space.state_select(v), 0) for v in range(len(space.symbols))]
     context = SelectionContext(flat, aliases, space, reduction, tuple(equations), priority)
-    return _with_selection(context, values, step=step)
+    structured = _with_selection(context, values, step=step)
+    _check_state_select(structured)
+    return structured
+
+
+def _check_state_select(structured: StructuredDAE) -> None:
+    """ES013 where a variable's stateSelect cannot be honoured (MLS 4.8.7.1): `never` on a variable
+    that the structure makes a state with no alternative, `always` on one that is not a state.
+    (A member of a state set may be either at run time: the runtime's pivoting honours priorities.)"""
+    layout = structured.layout
+    states = {symbol.name for symbol in layout.states}
+    candidates = {symbol.name for symbol in layout.set_members()}
+    for name, variable in structured.flat.variables.items():
+        if variable.state_select not in ("never", "always"):
+            continue
+        alias = structured.aliases.get(name)
+        kept = alias.target if alias is not None else name
+        if kept in candidates:
+            continue
+        if variable.state_select == "never" and kept in states:
+            raise error("ES013", f"`{name}` has stateSelect = StateSelect.never, but it must be a state: its "
+                                 "derivative is in the model and no other variable can take its place (MLS 4.8.7.1)",
+                        variable.span)
+        if variable.state_select == "always" and kept not in states:
+            reason = ("it is known from the other variables without integration" if alias is not None
+                      and alias.target is None else "the index-1 system keeps it algebraic (its derivative "
+                      "is not needed, or is a dummy derivative)")
+            raise error("ES013", f"`{name}` has stateSelect = StateSelect.always, but it cannot be a state: "
+                                 f"{reason} (MLS 4.8.7.1)", variable.span)
 
 
 STEPS = ("discrete", "alias", "graph", "regularity", "references", "pantelides", "differentiate", "start_point",
