@@ -24,7 +24,7 @@ from ..lang import ast
 from ..lang.diagnostics import Note
 from . import symbolic
 from .flat import FunctionCall
-from .funcbody import FunctionTable, check_function
+from .funcbody import MODEL_ONLY, FunctionTable, check_function
 from .funcgen import run_now
 from .depth import DepthMeter
 from .instantiate import StructuralError
@@ -56,10 +56,25 @@ def function_info(builder, cls: ClassRef) -> FunctionInfo:
         target = {"input": inputs, "output": outputs}.get(comp.prefix.causality, local)
         target.append(comp)
     statements = tuple(s for section, _ in info.algorithms for s in section.statements)
+    _check_model_only(statements, {c.name for c in inputs + outputs + local})
     result = FunctionInfo(cls, tuple(inputs), tuple(outputs), tuple(local), statements,
                           all(_inlinable(s) for s in statements))
     _INFOS[id(cls)] = result
     return result
+
+
+def _check_model_only(statements, variables: set[str]) -> None:
+    """EF107 at the first use of `time` or of a model operator (`der`, `pre`, ...) in a function's
+    algorithm: a function is a mathematical mapping of its inputs (MLS 12.2), inlined or not."""
+    for node in (n for statement in statements for n in ast.descendants(statement)):
+        if isinstance(node, ast.ComponentRef) and not node.is_global and len(node.parts) == 1 \
+                and node.parts[0].name == "time" and "time" not in variables:
+            raise StructuralError("EF107", "`time` is not available inside a function (MLS 12.2): pass it as "
+                                  "an input", node.span)
+        if isinstance(node, ast.Call) and not node.func.is_global and len(node.func.parts) == 1 \
+                and node.func.parts[0].name in MODEL_ONLY:
+            raise StructuralError("EF107", f"`{node.func.parts[0].name}` is not allowed in a function (MLS 12.2)",
+                                  node.span)
 
 
 def _inlinable(statement: ast.Statement) -> bool:

@@ -28,6 +28,18 @@ class Node:
     """Where the node was written; None for synthesised nodes."""
 
 
+def descendants(root: Node):
+    """Every node below `root` (and `root`), depth first in source order, with an explicit stack:
+    a file's nesting never becomes Python recursion. Tuples (lists, branch pairs) are walked through."""
+    stack: list = [root]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, tuple):
+            stack.extend(reversed(item))
+        elif isinstance(item, Node):
+            yield item
+            stack.extend(reversed([getattr(item, name) for name in item.__dataclass_fields__ if name != "span"]))
+
 # ---------------------------------------------------------------- expressions
 
 
