@@ -293,6 +293,14 @@ def initial_value(fl, leaf: Instance):
 
 
 _HELD = ("pre", "edge", "change")
+
+SECTION_MARK = ".algorithm@"
+"""Joins the owner's name and the line of an algorithm section into the name of its function."""
+
+
+def is_section_function(name: str) -> bool:
+    """Whether kept function `name` is an algorithm section (not a function the user declared)."""
+    return SECTION_MARK in name
 """Operators on a variable itself, not on what the algorithm assigned to it so far."""
 
 
@@ -396,7 +404,7 @@ def _as_function(fl, section, statements, scope, owner, outputs: dict[str, Insta
             variables.append(FunctionVariable(name, type_name, "input", dims))
             flat_args += [symbolic.var(leaf.path) for leaf in leaves] if leaves else [symbolic.TIME]
         shapes.append(tuple(shape))
-    function_name = f"{owner.full_name}.algorithm@{section.span.line if section.span else 0}"
+    function_name = f"{owner.full_name}{SECTION_MARK}{section.span.line if section.span else 0}"
     function = check_statements(fl.builder, owner, fl.kept, function_name, variables, body)
     key = symbolic.kept_call_key(function.name, shapes)
     fl.kept.calls[key] = FunctionCall(function.name, tuple(shapes), tuple(shape for shape, _ in results))

@@ -33,7 +33,7 @@ from .. import symbolic
 from .. import symengine_api as api
 from ..flat import FlatModel, OriginKind
 from . import blt, diagnose, dm, dummy, graph, init, pantelides, reassemble, statesets, tearing
-from .alias import eliminate_aliases
+from .alias import eliminate_aliases, substitute
 from .discrete import eliminate_discrete_definitions
 from .structured import StructuredDAE
 
@@ -49,6 +49,10 @@ def analyze(flat: FlatModel, timer=None) -> StructuredDAE:
     step = timer or _run
     continuous, definitions = step("discrete", eliminate_discrete_definitions, flat)
     aliases = step("alias", eliminate_aliases, continuous)
+    # a definition may name a variable that alias elimination removed after it (`Integer n = f(x)`
+    # with `Real x = time`): its value is written in what remains
+    definitions = {name: replace(definition, value=substitute(definition.value, aliases.substitution))
+                   for name, definition in definitions.items()}
     aliases = replace(aliases, aliases={**definitions, **aliases.aliases})
     space, bigraph = step("graph", _variable_graph, flat, aliases)
     step("regularity", _check_regular, bigraph, space, continuous, aliases)

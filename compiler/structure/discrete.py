@@ -15,6 +15,7 @@ import symengine as se
 
 from ...lang.diagnostics import error
 from .. import symbolic
+from ..algorithms import is_section_function
 from ..flat import FlatModel, OriginKind, Variability
 from .alias import Alias, substitute
 from .. import symengine_api as api
@@ -37,6 +38,8 @@ def eliminate_discrete_definitions(flat: FlatModel) -> tuple[FlatModel, dict[str
                 and not (v.top_level and v.causality == "input")}
     if not discrete:
         return flat, {}
+    continuous = {symbolic.var(v.name) for v in flat.variables.values()
+                  if v.variability == Variability.CONTINUOUS} if flat.function_calls else set()
     definitions: dict[str, Alias] = {}
     mapping: dict = {}
     kept = list(flat.equations)
@@ -59,6 +62,7 @@ def eliminate_discrete_definitions(flat: FlatModel) -> tuple[FlatModel, dict[str
                                      "clause, not by an equation that holds at all times (MLS §4.4.4); drop "
                                      "`discrete` or write the equation inside `when condition then ... end when;`",
                             eq.span)
+            _check_discrete_time(flat, continuous, target, value, eq)
             if symbolic.pre(target) in value.free_symbols:
                 # d = f(pre(d)) outside a when-clause has memory, so d is not a function of the
                 # continuous state; between events it would be a fixed point of f, at an event a loop
@@ -76,6 +80,31 @@ def eliminate_discrete_definitions(flat: FlatModel) -> tuple[FlatModel, dict[str
                              "nor defined by an equation `name = expression`", variable.span)
     equations = tuple(replace(eq, residual=substitute(eq.residual, mapping)) for eq in kept)
     return replace(flat, equations=equations), definitions
+
+
+def _check_discrete_time(flat: FlatModel, continuous: set, target, value, eq) -> None:
+    """EF123 when the value of discrete `target` calls a function (kept as code) on a continuous
+    variable: such a call is no discrete-time expression (MLS 3.8.3), it would change between
+    events without one; relations and `integer()` of the same argument are."""
+    if not flat.function_calls:
+        return
+    found: list = []
+
+    def continuous_call(node) -> bool:
+        parts = symbolic.kept_call_parts(node.get_name()) if api.kind(node) == api.CALL else None
+        call = flat.function_calls.get(parts[0]) if parts is not None else None
+        if call is None or is_section_function(call.function):  # a section's relations make its events
+            return False
+        if not any(s in continuous or s == symbolic.TIME for a in node.args for s in a.free_symbols):
+            return False
+        found.append(parts[0])
+        return True
+
+    if api.any_call(value, continuous_call):
+        name = flat.function_calls[found[0]].function
+        raise error("EF123", f"`{target.name}` is discrete, but its equation calls `{name}` on a continuous "
+                             "variable, which is no discrete-time expression (MLS 3.8.3); compute it in a `when` "
+                             "clause, or from a relation or `integer()`", eq.span)
 
 
 def _explicit_target(residual, present):
