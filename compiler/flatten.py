@@ -60,6 +60,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF009 | the model is not balanced (equations against unknowns) |
 | EF010 | a component breaking the local balance rule (reported with EF009) |
 | EF011 | an experiment setting that cannot be simulated (StopTime before StartTime, Interval <= 0, too many output points) |
+| EF012 | a constant without a value (MLS §3.8.1) |
 | EF020 | a connector class with unequal numbers of flow and potential variables (MLS §9.3.1) |
 | EF021 | a `connect` argument nested deeper than `m.c` (MLS §9.1) |
 | EF022 | a causal, constant or parameter variable connected to one that is not (MLS §9.3) |
@@ -287,6 +288,10 @@ class Flattener:
         attributes = {name: self._attribute(leaf, name) for name in ATTRIBUTES if name in mod.children}
         variability = _variability(leaf)
         binding = self._binding(leaf) if mod.binding is not None else None
+        if variability == Variability.CONSTANT and mod.binding is None and leaf.cls.name != "String":
+            self.error("EF012", f"the constant `{leaf.path}` has no value: a constant is declared with "
+                       "`= value` (MLS 3.8.1); for a value that may change between runs, declare a parameter",
+                       leaf.span)
         is_fixed_kind = variability in (Variability.PARAMETER, Variability.CONSTANT)
         problem = _value_problem(binding, leaf.cls.name) if is_fixed_kind else None
         if problem:
