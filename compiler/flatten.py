@@ -86,7 +86,7 @@ from ..lang import ast
 from ..lang.memory import gc_paused
 from ..lang.diagnostics import CompileError, Diagnostic, Note, printable
 from ..lang.source import Span
-from . import arrays, astutil, experiment, restrictions, symbolic
+from . import arrays, astutil, experiment, records, restrictions, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, resolve_connections
 from .flat import (
@@ -96,9 +96,11 @@ from .algorithms import flatten_algorithm
 from .funcbody import FunctionTable
 from .functions import call_function, call_outputs
 from .instantiate import (
-    ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate, pick_element,
+    ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate,
 )
 from .lookup import ClassRef, ClassWorld, closest
+from .records import RECORD_KINDS, pick_bound
+from .symbolic import RecordValue
 from .selection import choose_model
 
 
@@ -293,7 +295,8 @@ class Flattener:
                        "`= value` (MLS 3.8.1); for a value that may change between runs, declare a parameter",
                        leaf.span)
         is_fixed_kind = variability in (Variability.PARAMETER, Variability.CONSTANT)
-        problem = _value_problem(binding, leaf.cls.name) if is_fixed_kind else None
+        problem = _value_problem(binding, leaf.cls.name) if is_fixed_kind or isinstance(binding, RecordValue) \
+            else None
         if problem:
             self.error("EF008", f"the binding of `{leaf.path}` {problem}", mod.binding.expr.span or leaf.span)
             binding = None
@@ -359,7 +362,7 @@ class Flattener:
         if isinstance(expr, ast.String):
             return expr.value
         value = self.convert(expr, Scope(bound.scope, bound.lexical))
-        return pick_element(value, bound.index, expr.span, bound.shape)
+        return pick_bound(value, bound, expr.span)
 
     def _binding_equation(self, leaf: Instance, value) -> None:
         if isinstance(value, np.ndarray):
@@ -402,6 +405,11 @@ class Flattener:
                 for index, element in target.elements.items():
                     out[tuple(i - 1 for i in index)] = self._value(element, ref, env)
                 return out
+            if target.kind in RECORD_KINDS:
+                components = [comp for comp, _owner, _via in self.builder.class_info(target.cls).components]
+                return RecordValue(target.cls.full_name, {
+                    comp.name: self._value(self.builder.child(target, comp.name), ref, env) for comp in components},
+                    frozenset(comp.name for comp in components if comp.prefix.variability == "constant"))
             if not target.cls.is_builtin:
                 raise StructuralError("EF104", f"`{target.path}` is a {target.kind}, not a value", ref.span)
             if target.cls.name == "String":  # known while flattening (SPEC 1.2: parameters only)
@@ -939,6 +947,8 @@ def _if_text(branches: list[tuple[object, str]]) -> str:
 def _pairs(lhs, rhs, span: Span | None) -> list[tuple[object, object]]:
     if isinstance(lhs, str) or isinstance(rhs, str):
         raise StructuralError("EF008", "strings cannot appear in equations", span)
+    if isinstance(lhs, RecordValue) or isinstance(rhs, RecordValue):
+        return records.scalar_pairs(lhs, rhs, span)
     left_array, right_array = isinstance(lhs, np.ndarray), isinstance(rhs, np.ndarray)
     if not left_array and not right_array:
         return [(lhs, rhs)]
@@ -947,7 +957,8 @@ def _pairs(lhs, rhs, span: Span | None) -> list[tuple[object, object]]:
                               f"side {arrays.shape_text(rhs)}", span)
     if not (left_array and right_array):
         raise StructuralError("EF008", "an array equated to a scalar", span)
-    return list(zip(lhs.flat, rhs.flat))
+    return [pair for left, right in zip(lhs.flat, rhs.flat) for pair in _pairs(left, right, span)] \
+        if lhs.size and isinstance(lhs.flat[0], RecordValue) else list(zip(lhs.flat, rhs.flat))
 
 
 def _article(word: str) -> str:
@@ -1042,6 +1053,8 @@ def _value_problem(value, type_name: str) -> str | None:
     an array (a leaf is one element: arrays have elements), or a Boolean for a Real or Integer."""
     if isinstance(value, np.ndarray):
         return f"is an array of size {list(value.shape)}, not one scalar"
+    if isinstance(value, RecordValue):
+        return f"is a record (`{value.type_name}`), not one scalar"
     if type_name in ("Real", "Integer") and isinstance(value, se.Basic) and api.is_boolean(value):
         return f"is a Boolean expression, not a {type_name}"
     return None

@@ -29,6 +29,8 @@ from .funcgen import run_now
 from .depth import DepthMeter
 from .instantiate import StructuralError
 from .lookup import ClassRef, closest
+from .records import RECORD_KINDS, field_of
+from .symbolic import RecordValue
 
 
 @dataclass(frozen=True)
@@ -96,6 +98,11 @@ def call_function(builder, node: ast.Call, args: list, named: dict, lexical: Cla
 def call_outputs(builder, node: ast.Call, args: list, named: dict, lexical: ClassRef | None,
                  structural: bool = False, kept: FunctionTable | None = None, wanted: int = 1) -> list:
     """The values of the first `wanted` outputs of user-function call `node`."""
+    cls = _called_class(builder, node, lexical)
+    if cls.restriction in RECORD_KINDS:
+        if wanted > 1:
+            raise StructuralError("EF105", f"the record constructor `{cls.full_name}` has one output", node.span)
+        return [record_constructor(builder, cls, node, args, named)]
     info = _called_function(builder, node, lexical)
     if len(info.outputs) < wanted:
         raise StructuralError("EF105", f"`{info.cls.full_name}` has {len(info.outputs)} output(s), "
@@ -112,13 +119,32 @@ def call_outputs(builder, node: ast.Call, args: list, named: dict, lexical: Clas
     return kept_outputs(builder, info, node, env, kept)[:wanted]
 
 
-def _called_function(builder, node: ast.Call, lexical: ClassRef | None) -> FunctionInfo:
+def record_constructor(builder, cls: ClassRef, node: ast.Call, args: list, named: dict) -> RecordValue:
+    """`R(a = 1, b = 2)`: the record value whose fields are the arguments, positional in declaration
+    order, then the fields' own bindings (MLS 12.6: the constructor's inputs are the record's
+    public fields that are not constants; the others keep their bindings)."""
+    components = [comp for comp, _owner, _via in builder.class_info(cls).components]
+    settable = tuple(c for c in components if not c.protected and c.prefix.variability != "constant")
+    fixed = tuple(c for c in components if c not in settable)
+    info = FunctionInfo(cls, settable, (), fixed, (), True)
+    env = _bind_arguments(builder, info, node, args, named, None)
+    return RecordValue(cls.full_name, {c.name: env[c.name] for c in components if c.name in env},
+                       frozenset(c.name for c in components if c.prefix.variability == "constant"))
+
+
+def _called_class(builder, node: ast.Call, lexical: ClassRef | None) -> ClassRef:
+    """The class a call names (a function or a record), EN002 when there is none."""
     cls = builder.world.resolve_class_ref(node.func, lexical, node.func.span, quiet=True)
     if cls is None:
         candidates = builder.world.candidates(None, lexical) + sorted(symbolic.BUILTIN_NAMES)
         suggestions = closest(node.func.dotted, candidates)
         notes = (Note(f"did you mean {' or '.join(f'`{s}`' for s in suggestions)}?"),) if suggestions else ()
         raise StructuralError("EN002", f"unknown function `{node.func.dotted}`", node.func.span, notes)
+    return cls
+
+
+def _called_function(builder, node: ast.Call, lexical: ClassRef | None) -> FunctionInfo:
+    cls = _called_class(builder, node, lexical)
     builder.world.require_supported(cls, node.func.span)
     if cls.restriction != "function":
         raise StructuralError("EN002", f"`{node.func.dotted}` is a {cls.restriction}, not a function", node.span)
@@ -234,6 +260,11 @@ def _evaluate(builder, info: FunctionInfo, expr: ast.Expr, env: dict, lexical, k
             value = env[name]
             if ref.parts[0].subscripts:
                 return _subscript(builder, info, value, ref, env, lexical, kept)
+            return value
+        if name in env and isinstance(env[name], RecordValue) and not any(p.subscripts for p in ref.parts):
+            value = env[name]  # `r.a.b` of a record input
+            for part in ref.parts[1:]:
+                value = field_of(value, part.name, ref.span)
             return value
         target = builder.locate(ref, None, lexical, {}, lambda e, end: builder._index(e, None, lexical, {}, end))
         return builder.value_of_target(target, ref, f"a name in function `{info.cls.full_name}`")

@@ -45,6 +45,9 @@ class BoundExpr:
     """1-based element of the expression's array value this binding stands for (`()` = all)."""
     shape: tuple[int, ...] = ()
     """The declared sizes `index` runs over: the value's leading sizes must be these (MLS 10.1)."""
+    fields: tuple[tuple[int, str], ...] = ()
+    """For a field of a record bound as a whole (`R r2 = r1`): (how many entries of `index` come
+    before it, field name) per level, outermost first (`records.pick_bound`)."""
 
 
 @dataclass(frozen=True)
@@ -448,6 +451,12 @@ class Instantiator:
         if comp.protected or any(e.protected for e in via):
             self._check_protected_modifier(node, comp)
         mods = [node.mod.children.get(comp.name)]
+        if node.mod.binding is not None and node.kind in ("record", "operator record") \
+                and comp.prefix.variability != "constant":
+            # `R r2 = r1`: each field bound to the value's field, over the fields' own modifiers (MLS 7.2.3)
+            whole = node.mod.binding
+            mods.insert(0, Mod(binding=replace(whole, fields=whole.fields + ((len(whole.index), comp.name),)),
+                               span=node.mod.span))
         mods += [self._extends_mod(node.path, ext, info).children.get(comp.name) for ext in via]
         mods.append(self.mod_from_ast(comp.modification, node.path, owner, final=comp.final))
         mods += type_mods
@@ -776,6 +785,10 @@ class Instantiator:
     def bound_value(self, binding: BoundExpr, what: str):
         """Evaluate a binding and pick its element (`binding.index`)."""
         value = self.evaluate(binding.expr, binding.scope, binding.lexical, {}, what)
+        if binding.fields:
+            from .records import pick_bound  # records builds on this module
+
+            return pick_bound(value, binding, binding.expr.span)
         return pick_element(value, binding.index, binding.expr.span, binding.shape)
 
     def constant_value(self, found: Found, ref: ast.ComponentRef):

@@ -375,6 +375,10 @@ class Converter:
             return handler(self, expr)
         except arrays.ArraySizeError as err:
             raise SymbolicError(str(err), expr.span, "EF106") from None
+        except SymbolicError as err:
+            if err.span is None:  # raised below the syntax (a value that is no number): here it is
+                err.span = expr.span
+            raise
 
 
 def to_symbolic(expr: ast.Expr, resolve: Resolve, *, call=None, is_constant=None, end=None, structural=None):
@@ -396,9 +400,10 @@ def to_symbolic(expr: ast.Expr, resolve: Resolve, *, call=None, is_constant=None
 
 
 def as_number(value):
-    """A Boolean value as 0/1, anything else unchanged (element-wise on arrays)."""
+    """A Boolean value as 0/1, anything else unchanged (element-wise on arrays); a record is refused."""
     if isinstance(value, np.ndarray):
         return _elementwise(as_number, value)
+    _no_record(value, None)
     if api.is_boolean_atom(value):
         return se.Integer(1 if value == se.true else 0)
     if _is_boolean(value):
@@ -464,6 +469,7 @@ def _ref(conv: Converter, node: ast.ComponentRef):
 
 def _unary(conv: Converter, node: ast.UnaryOp):
     value = conv.convert(node.operand)
+    _no_record(value, node.span)
     if node.op == "not":
         if isinstance(value, np.ndarray):
             return _elementwise(lambda v: se.Not(as_condition(v)), value)
@@ -500,6 +506,8 @@ def _binary(conv: Converter, node: ast.BinaryOp):
 def _apply_binary(node: ast.BinaryOp, left, right):
     """`left op right` for the converted operands of `node`."""
     op = node.op
+    _no_record(left, node.span)
+    _no_record(right, node.span)
     if isinstance(left, (str, Text)) or isinstance(right, (str, Text)):
         return _string_operation(op, left, right, node.span)
     if op in ("and", "or"):
@@ -528,6 +536,24 @@ def _apply_binary(node: ast.BinaryOp, left, right):
     if op in ("^", ".^"):
         return _power(left, right, elementwise=op == ".^", node=node)
     raise SymbolicError(f"unsupported operator `{op}`", node.span)
+
+
+class RecordValue:
+    """The value of a record of class `type_name` while flattening (compiler/records.py): each
+    field's value by name, in declaration order. It is no number: arithmetic on it is refused."""
+
+    __slots__ = ("type_name", "fields", "constants")
+
+    def __init__(self, type_name: str, fields: dict, constants: frozenset = frozenset()) -> None:
+        self.type_name = type_name
+        self.fields = fields
+        self.constants = constants
+        """The fields declared `constant`: readable, but no part of an equation between records."""
+
+
+def _no_record(value, span):
+    if isinstance(value, RecordValue):
+        raise SymbolicError(f"a record (`{value.type_name}`) is no number: use its fields", span)
 
 
 class Text:

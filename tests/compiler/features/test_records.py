@@ -1,0 +1,93 @@
+"""Record values (compiler/records.py, MLS 12.6): a record used as a value in bindings, modifiers and
+equations, record constructors, records as inputs of inlined functions; each checked by simulating
+(the values are closed-form functions of time) and each misuse by its located message."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mphlang
+from mphlang.lang.diagnostics import CompileError
+
+RECORDS = """model Records
+  record R
+    Real a;
+    Real b = 2;
+    constant Real c = 7;
+  end R;
+  record S "no defaults: set by an equation"
+    Real a;
+    Real b;
+  end S;
+  record Pair
+    R first;
+    R second;
+  end Pair;
+  function weight
+    input R r;
+    output Real y;
+  algorithm
+    y := r.a + 10*r.b + r.c;
+  end weight;
+  R r1(a = time);
+  R r2 = r1 "a binding of the whole record";
+  R r3 = R(a = -time) "a constructor: b from its default";
+  S r4 "set by an equation";
+  R rs[2] = {r1, R(3, 4)} "an array of records";
+  Pair pair = Pair(R(1, time), r3) "nested records";
+  Real w = weight(r2) "a record input of a function";
+  Real v = weight(R(5, 6));
+equation
+  r4 = S(2*time, 3);
+  annotation(experiment(StopTime = 1, Interval = 0.1));
+end Records;
+"""
+
+
+@pytest.fixture(scope="module")
+def records(tmp_path_factory):
+    path = tmp_path_factory.mktemp("records") / "Records.mph"
+    path.write_text(RECORDS)
+    return mphlang.load(path).simulate()
+
+
+@pytest.mark.parametrize("name, value", [
+    ("r2.a", lambda t: t), ("r2.b", lambda t: 2 + 0 * t),
+    ("r3.a", lambda t: -t), ("r3.b", lambda t: 2 + 0 * t),
+    ("r4.a", lambda t: 2 * t), ("r4.b", lambda t: 3 + 0 * t),
+    ("rs[1].a", lambda t: t), ("rs[2].a", lambda t: 3 + 0 * t), ("rs[2].b", lambda t: 4 + 0 * t),
+    ("pair.first.a", lambda t: 1 + 0 * t), ("pair.first.b", lambda t: t), ("pair.second.a", lambda t: -t),
+    ("w", lambda t: t + 20 + 7), ("v", lambda t: 5 + 60 + 7 + 0 * t),
+])
+def test_record_values_reach_every_field(records, name, value):
+    assert records.status == "success"
+    t = np.asarray(records.t)
+    np.testing.assert_allclose(np.asarray(records[name]), value(t), rtol=1e-12, atol=1e-12)
+
+
+def test_an_outer_record_binding_overrides_the_fields_own_modifiers(tmp_path):
+    """MLS 7.2.3's merging example: `extends C3(x5 = x3)` over `parameter C1 x5(a = 5)` gives x5.a = x3.a."""
+    path = tmp_path / "Merge.mph"
+    path.write_text("model Merge\n  record C1\n    parameter Real a;\n  end C1;\n  record C3\n    parameter C1 x3;\n"
+                    "    parameter C1 x5(a = 5);\n  end C3;\n  record C4\n    extends C3(x3(a = 33), x5 = x3);\n"
+                    "  end C4;\n  C4 c4;\n  Real y = c4.x5.a*time;\nend Merge;\n")
+    result = mphlang.load(path).simulate(stop=1, points=3)
+    assert result["c4.x5.a"][0] == 33 and result["y"][-1] == pytest.approx(33)
+
+
+@pytest.mark.parametrize("equation, code, fragment", [
+    ("x = sin(r);", "EF101", "a record (`M.R`) is no number: use its fields"),
+    ("x = r + 1;", "EF101", "a record (`M.R`) is no number"),
+    ("x = r;", "EF008", "a record equated to something else"),
+    ("r = R(a = 1, d = 2);", "EF105", "has no input `d`"),
+    ("r = R(b = 1);", "EF105", "input `a` of `M.R` is not given"),
+])
+def test_misused_records_are_located(tmp_path, equation, code, fragment):
+    path = tmp_path / "M.mph"
+    path.write_text(f"model M\n  record R\n    Real a;\n    Real b = 2;\n  end R;\n  R r;\n  Real x;\nequation\n"
+                    f"  {equation}\nend M;\n")
+    with pytest.raises(CompileError) as caught:
+        mphlang.load(path).check()
+    message = str(caught.value)
+    assert f"{path}:9:" in message and f"error[{code}]" in message and fragment in message, message
