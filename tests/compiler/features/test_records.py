@@ -4,52 +4,20 @@ equations, record constructors, records as inputs of inlined functions; each che
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import mphlang
 from mphlang.lang.diagnostics import CompileError
 
-RECORDS = """model Records
-  record R
-    Real a;
-    Real b = 2;
-    constant Real c = 7;
-  end R;
-  record S "no defaults: set by an equation"
-    Real a;
-    Real b;
-  end S;
-  record Pair
-    R first;
-    R second;
-  end Pair;
-  function weight
-    input R r;
-    output Real y;
-  algorithm
-    y := r.a + 10*r.b + r.c;
-  end weight;
-  R r1(a = time);
-  R r2 = r1 "a binding of the whole record";
-  R r3 = R(a = -time) "a constructor: b from its default";
-  S r4 "set by an equation";
-  R rs[2] = {r1, R(3, 4)} "an array of records";
-  Pair pair = Pair(R(1, time), r3) "nested records";
-  Real w = weight(r2) "a record input of a function";
-  Real v = weight(R(5, 6));
-equation
-  r4 = S(2*time, 3);
-  annotation(experiment(StopTime = 1, Interval = 0.1));
-end Records;
-"""
+MODEL = Path(__file__).parent / "models" / "Records.mph"
 
 
 @pytest.fixture(scope="module")
-def records(tmp_path_factory):
-    path = tmp_path_factory.mktemp("records") / "Records.mph"
-    path.write_text(RECORDS)
-    return mphlang.load(path).simulate()
+def records():
+    return mphlang.load(MODEL).simulate()
 
 
 @pytest.mark.parametrize("name, value", [
