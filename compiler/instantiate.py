@@ -419,7 +419,29 @@ class Instantiator:
                     ordered[comp.name] = child
             current.children.clear()
             current.children.update(ordered)
+            self.guarded(lambda c=current, i=info: self._check_modified_names(c, i))
             stack.extend(reversed(list(ordered.values())))
+
+    def _check_modified_names(self, node: Instance, info: ClassInfo) -> None:
+        """EI009 for a modifier of an extends clause that names no component (MLS 7.2: a modification
+        refers to an element of the class; flatten checks a component's own modifiers the same
+        way); modifying a nested class (`extends A(B(x = 4))`) is outside the subset."""
+        clauses = {id(ext): ext for _comp, _owner, via in info.components for ext in via}
+        for ext in clauses.values():
+            mod = self._extends_mod(node.path, ext, info)
+            for key, child in mod.children.items():
+                if key in info.by_name:
+                    continue
+                span = child.span or mod.span or ext.span
+                found = self.world.member(node.cls, key)
+                if found is not None and found.cls is not None:
+                    raise StructuralError("EP014", f"modifying the class `{key}` in `extends {ext.base.dotted}` "
+                                          "is not supported by mphlang (Modelica feature outside the .mph subset)",
+                                          span)
+                hints = closest(key, list(info.by_name))
+                notes = (Note(f"did you mean `{hints[0]}`?"),) if hints else ()
+                raise StructuralError("EI009", f"`{ext.base.dotted}` has no component `{key}` to modify", span,
+                                      notes)
 
     def child(self, node: Instance, name: str) -> Instance | None:
         """Component `name` of `node`, created on first use; None if there is none."""
