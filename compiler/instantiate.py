@@ -276,6 +276,7 @@ class Instantiator:
 
     def _collect(self, cls: ClassRef, chain: tuple[ClassRef, ...]) -> ClassInfo:
         components, equations, algorithms, owners = [], [], [], {}
+        skipped: list[ast.Component] = []  # inherited after a declaration of the same name
         seen: set[str] = set()
         for element in cls.elements():
             if isinstance(element, ast.Extends):
@@ -289,26 +290,35 @@ class Instantiator:
                     if comp.name not in seen:
                         seen.add(comp.name)
                         components.append((comp, owner, (element,) + via))
+                    else:
+                        skipped.append(comp)
                 equations += info.equations
                 algorithms += info.algorithms
             elif isinstance(element, ast.Component) and element.name not in seen:
                 seen.add(element.name)
                 components.append((element, cls, ()))
-        self._check_duplicates(cls, components)
+        self._check_duplicates(cls, components, skipped)
         if isinstance(cls.cdef.body, ast.LongClassBody):
             equations += [(section, cls) for section in cls.cdef.body.equations]
             algorithms += [(section, cls) for section in cls.cdef.body.algorithms]
         by_name = {comp.name: position for position, (comp, _, _) in enumerate(components)}
         return ClassInfo(cls, tuple(components), tuple(equations), tuple(algorithms), owners, by_name)
 
-    def _check_duplicates(self, cls: ClassRef, components: list) -> None:
-        """MLS §7.3: a component declared both locally and by a base (or by two bases) must be identical."""
+    def _check_duplicates(self, cls: ClassRef, components: list, skipped: list) -> None:
+        """MLS §7.3: a component declared both locally and by a base (or by two bases) must be
+        identical, whichever comes first in the class."""
+        kept = {comp.name: comp for comp, _owner, _via in components}
         inherited = {comp.name: comp for comp, _owner, via in components if via}
         for element in cls.elements():
             if isinstance(element, ast.Component) and inherited.get(element.name) not in (None, element):
                 self.error("EI024", f"`{element.name}` is declared here and inherited with a different "
                            f"declaration (MLS §7.3)", element.span,
                            Note("the other declaration", inherited[element.name].span))
+        for comp in skipped:
+            first = kept[comp.name]
+            if comp != first:
+                self.error("EI024", f"`{comp.name}` is declared here and inherited with a different "
+                           f"declaration (MLS §7.3)", first.span, Note("the other declaration", comp.span))
 
     def _base_class(self, element: ast.Extends, cls: ClassRef) -> ClassRef | None:
         base = self.world.resolve_base(element, cls)
