@@ -138,7 +138,10 @@ class EventHandler:
             return np.zeros(0, dtype=bool)
         py, pyp = left if left is not None else (y, yp)
         flag = {"initial": True} if initial else {}
-        return np.asarray(fn(t, y, yp, p, self.u(t), pp, py, pyp, **flag), dtype=bool)
+        # a relation of time holds its right limit, as in `update_relations`: at the time event of
+        # `when time > 0.5` the condition is true (at 0.5 itself it is not, and nothing would fire)
+        t_after = float(t) if initial else float(np.nextafter(t, np.inf))
+        return np.asarray(fn(t_after, y, yp, p, self.u(t), pp, py, pyp, **flag), dtype=bool)
 
     def observe(self, t, y, yp, p) -> None:
         """Remember the conditions at an accepted point (they are `pre` for the next event)."""

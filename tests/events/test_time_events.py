@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 from event_support import SOLVERS, example, fixture
 
+import mphlang
+
 
 @pytest.mark.parametrize("solver", SOLVERS)
 def test_step_source_switches_at_its_start_time_to_the_last_bit(solver):
@@ -57,3 +59,19 @@ def test_sampled_pi_output_is_piecewise_constant_between_samples(solver):
     start_t = np.concatenate([[0.0], instants])[k]
     exact = held[k] + (start_x - held[k]) * np.exp(-(t - start_t) / 0.5)
     np.testing.assert_allclose(x, exact, atol=1e-7)
+
+
+@pytest.mark.parametrize("condition", ["time > 0.5", "late"])
+def test_a_when_clause_on_a_relation_of_time_fires_at_its_instant(tmp_path, condition):
+    """`when time > 0.5` is false at 0.5 itself and true right after: at the time event the condition
+    takes its right limit, so the clause fires there (it never fired: the counter stayed at 3)."""
+    path = tmp_path / "Late.mph"
+    path.write_text("model Late\n  Integer f(start = 3, fixed = true);\n  Boolean late = time > 0.5;\n"
+                    f"equation\n  when {condition} then\n    f = 1;\n  end when;\n"
+                    "  annotation(experiment(StopTime = 1, Interval = 0.01));\nend Late;\n")
+    result = mphlang.load(path).simulate()
+    assert result.status == "success"
+    t, f = np.asarray(result.t), np.asarray(result["f"])
+    np.testing.assert_array_equal(f[t < 0.5 - 1e-9], 3)
+    np.testing.assert_array_equal(f[t > 0.5 + 1e-9], 1)
+    assert [round(e[0], 12) for e in result.events] == [0.5]
