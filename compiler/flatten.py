@@ -49,6 +49,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI027 | a connector component declared `parameter` or `constant` (MLS §9.3) |
 | EI028 | `time` used in a connector or record (MLS §3.6.7) |
 | EI029 | one element modified twice in a modification (MLS §7.2.4) |
+| EI030 | an enumeration literal written twice, or named like an attribute (`min`, `start`, ...; MLS §4.8.5) |
 | EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
 | EF002 | `connect` of connectors with different structure |
 | EF003 | two sources (outputs) in one connection set |
@@ -288,8 +289,12 @@ class Flattener:
                 self.error("EI009", f"`{leaf.path}` of type {leaf.cls.name} has no attribute `{name}`",
                            child.span, *notes)
         attributes = {name: self._attribute(leaf, name) for name in ATTRIBUTES if name in mod.children}
+        for name in ("start", "min", "max", "nominal"):
+            if attributes.get(name) is not None:
+                attributes[name] = self._enumeration_value(leaf, attributes[name], mod.children[name].binding)
         variability = _variability(leaf)
         binding = self._binding(leaf) if mod.binding is not None else None
+        binding = self._enumeration_value(leaf, binding, mod.binding)
         if variability == Variability.CONSTANT and mod.binding is None and leaf.cls.name != "String":
             self.error("EF012", f"the constant `{leaf.path}` has no value: a constant is declared with "
                        "`= value` (MLS 3.8.1); for a value that may change between runs, declare a parameter",
@@ -316,6 +321,26 @@ class Flattener:
         )
         if binding is not None and not is_fixed_kind:
             self._binding_equation(leaf, binding)
+
+    def _enumeration_value(self, leaf: Instance, value, bound):
+        """A binding of `leaf` as its number: an enumeration literal must be of the leaf's own
+        enumeration type (MLS 4.8.5), and a variable of an enumeration type holds the ordinal."""
+        values = list(value.flat) if isinstance(value, np.ndarray) else [value]
+        literals = [v for v in values if isinstance(v, symbolic.EnumLiteral)]
+        if leaf.enumeration and any(isinstance(v, se.Basic) and v.is_Number for v in values):
+            self.error("EF008", f"`{leaf.path}` is of type `{leaf.enumeration}`, but it is bound to a number; "
+                       "use a literal of the enumeration (MLS 4.8.5)", bound.expr.span or leaf.span)
+            return None
+        if not literals:
+            return value
+        wrong = next((v for v in literals if v.type_name != leaf.enumeration), None)
+        if wrong is not None:
+            kind = f"of type `{leaf.enumeration}`" if leaf.enumeration else f"{_article(leaf.cls.name)} {leaf.cls.name}"
+            self.error("EF008", f"`{leaf.path}` is {kind}, but it is bound to the enumeration literal `{wrong!r}`"
+                       + ("" if leaf.enumeration else f"; use `Integer({wrong!r})` for its ordinal"),
+                       bound.expr.span or leaf.span)
+            return None
+        return symbolic.as_number(value)
 
     def _string_binding(self, leaf: Instance, text: str) -> None:
         """EF101: a string bound to a number, or to a String variable that is not a parameter
@@ -357,9 +382,9 @@ class Flattener:
     def _convert_bound(self, bound):
         """The value of a modifier or binding in the scope it was written in (a literal directly)."""
         expr = bound.expr
-        if isinstance(expr, ast.Number):  # `each m = 1` on 10,000 masses: skip the resolver setup
+        if isinstance(expr, ast.Number) and not bound.fields:  # `each m = 1` on 10,000 masses: no resolver
             return symbolic.number(expr.value) if expr.is_integer else se.Float(float(expr.value))
-        if isinstance(expr, ast.String):
+        if isinstance(expr, ast.String) and not bound.fields:
             return expr.value
         value = self.convert(expr, Scope(bound.scope, bound.lexical))
         return pick_bound(value, bound, expr.span)

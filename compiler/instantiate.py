@@ -98,6 +98,8 @@ class Instance:
     """Path of the enclosing instance (None for the model)."""
     in_connector: bool = False
     """Part of a connector (the connector itself or anything inside it)."""
+    enumeration: str = ""
+    """Full name of its enumeration type (`type E = enumeration(...)`), else empty: it holds an ordinal."""
 
     @property
     def is_array(self) -> bool:
@@ -501,7 +503,7 @@ class Instantiator:
             variability=_stronger(node.variability, prefix.variability),
             causality=prefix.causality or (node.causality if node.in_connector or node.causality else None),
             flow=prefix.flow or node.flow, decl=comp, owner=owner, parent=node.path,
-            in_connector=node.in_connector or kind == "connector",
+            in_connector=node.in_connector or kind == "connector", enumeration=self._enumeration_of(type_cls),
         )
         dim_exprs = tuple(comp.dims) + tuple(comp.type_dims) + type_dims
         if not dim_exprs:
@@ -538,6 +540,29 @@ class Instantiator:
                                                              self.prefix_leaves):
                 self.error(problem.code, problem.message, problem.span, *problem.notes)
         return self._types[key]
+
+    def _literals(self, cls: ClassRef) -> np.ndarray | None:
+        """The literals of enumeration type `cls` (through short classes) as an array, or None."""
+        name = self._enumeration_of(cls)
+        while name and cls.full_name != name:
+            cls = self.world.short_base(cls)
+        if not name:
+            return None
+        literals = cls.cdef.body.literals
+        out = np.empty(len(literals), dtype=object)
+        for k, literal in enumerate(literals):
+            out[k] = symbolic.EnumLiteral(name, k + 1, literal)
+        return out
+
+    def _enumeration_of(self, cls: ClassRef | None) -> str:
+        """The enumeration a declared type is (through short classes `type F = E`), or ""."""
+        for _ in range(64):  # a short-class cycle is reported by resolve_type
+            if cls is None or cls.cdef is None or not isinstance(cls.cdef.body, ast.ShortClassBody):
+                return ""
+            if cls.cdef.body.literals:
+                return cls.full_name
+            cls = self.world.short_base(cls)
+        return ""
 
     def prefix_leaves(self, cls: ClassRef, visiting: frozenset = frozenset()) -> list:
         """(dotted name, prefixes merged along the path) of every primitive variable declared in `cls`."""
@@ -597,6 +622,9 @@ class Instantiator:
 
     def _size(self, expr: ast.Expr, scope: str, owner: ClassRef, name: str) -> int:
         value = self.evaluate(expr, scope, owner, {}, f"the size of `{name}`")
+        if isinstance(value, np.ndarray) and value.ndim == 1 and value.size \
+                and all(isinstance(v, symbolic.EnumLiteral) for v in value):
+            return value.size  # `Real x[E]`: one element per literal (MLS 10.1)
         size = _as_int(value)
         if size is None or size < 0:
             raise StructuralError("EI004", f"the size of `{name}` must be a non-negative integer, got `{value}`",
@@ -694,6 +722,9 @@ class Instantiator:
             self.check_used(found.cls)
             position += 1
             if position >= len(parts):
+                literals = self._literals(found.cls)
+                if literals is not None:  # an enumeration type as a value: its literals (`for e in E`)
+                    return Found(literal=literals)
                 raise StructuralError("EN003", f"`{ref.dotted}` is a class, not a value", ref.span)
             member = self.world.member(found.cls, parts[position].name)
             if member is None:
@@ -765,7 +796,7 @@ class Instantiator:
     def value_of_target(self, target, ref: ast.ComponentRef, what: str):
         """The known value of a located name: parameters and constants evaluated, loop values as they are."""
         if isinstance(target, Found):
-            return self.constant_value(target, ref)
+            return target.literal if target.literal is not None else self.constant_value(target, ref)
         if isinstance(target, np.ndarray):
             return symbolic._elementwise(lambda inst: self.value_of_target(inst, ref, what), target)
         if isinstance(target, Instance):

@@ -92,6 +92,8 @@ class Found:
     """The component found (a constant of a package, say), or None."""
     owner: ClassRef | None = None
     """The class declaring `component`."""
+    literal: object = None
+    """An enumeration literal (`symbolic.EnumLiteral`) when the name is one."""
 
 
 class ClassWorld:
@@ -226,6 +228,12 @@ class ClassWorld:
         return self._members[key]
 
     def _find_member(self, cls: ClassRef, name: str) -> Found | None:
+        literals = cls.cdef.body.literals if cls.cdef is not None and isinstance(cls.cdef.body, ast.ShortClassBody) \
+            else ()
+        if name in literals:
+            from .symbolic import EnumLiteral  # symengine is not needed to find classes
+
+            return Found(literal=EnumLiteral(cls.full_name, literals.index(name) + 1, name))
         base = self.short_base(cls)
         if base is not None:
             return self.member(base, name) if not base.is_builtin else None

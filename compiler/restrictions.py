@@ -59,7 +59,7 @@ def class_problems(world: ClassWorld, cls: ClassRef) -> list[Diagnostic]:
     """The rules a used class breaks by its own declarations (see the module docstring)."""
     if cls.cdef is None:
         return []
-    problems = _reserved_names(cls) + _double_declarations(cls) + _specialized_rules(cls)
+    problems = _reserved_names(cls) + _double_declarations(cls) + _specialized_rules(cls) + _enumeration_literals(cls)
     return problems + _base_problems(world, cls) + _time_problems(cls)
 
 
@@ -69,6 +69,20 @@ def _reserved_names(cls: ClassRef) -> list[Diagnostic]:
         named.append((cls.name, cls.cdef.span))
     return [_error("EI020", f"`{name}` is the name of a predefined type and cannot name an element (MLS §4.8)",
                    span) for name, span in named if name in BUILTIN_TYPES]
+
+
+ATTRIBUTE_NAMES = ("min", "max", "start", "fixed", "quantity")
+"""Attributes of an enumeration type: no literal may be called so (MLS 4.8.5.1)."""
+
+
+def _enumeration_literals(cls: ClassRef) -> list[Diagnostic]:
+    body = cls.cdef.body
+    literals = body.literals if isinstance(body, ast.ShortClassBody) else ()
+    problems = [_error("EI030", f"the literal `{name}` of `{cls.name}` is the name of an attribute of an "
+                       "enumeration (MLS 4.8.5.1)", cls.cdef.span) for name in literals if name in ATTRIBUTE_NAMES]
+    repeated = sorted({name for name in literals if literals.count(name) > 1})
+    return problems + [_error("EI030", f"the literal `{name}` is written twice in `{cls.name}` (MLS 4.8.5)",
+                              cls.cdef.span) for name in repeated]
 
 
 def _double_declarations(cls: ClassRef) -> list[Diagnostic]:

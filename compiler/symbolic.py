@@ -404,6 +404,8 @@ def as_number(value):
     if isinstance(value, np.ndarray):
         return _elementwise(as_number, value)
     _no_record(value, None)
+    if isinstance(value, EnumLiteral):
+        return se.Integer(value.index)
     if api.is_boolean_atom(value):
         return se.Integer(1 if value == se.true else 0)
     if _is_boolean(value):
@@ -470,6 +472,7 @@ def _ref(conv: Converter, node: ast.ComponentRef):
 def _unary(conv: Converter, node: ast.UnaryOp):
     value = conv.convert(node.operand)
     _no_record(value, node.span)
+    _no_enum(value, node.span)
     if node.op == "not":
         if isinstance(value, np.ndarray):
             return _elementwise(lambda v: se.Not(as_condition(v)), value)
@@ -508,6 +511,11 @@ def _apply_binary(node: ast.BinaryOp, left, right):
     op = node.op
     _no_record(left, node.span)
     _no_record(right, node.span)
+    if isinstance(left, EnumLiteral) or isinstance(right, EnumLiteral):
+        if op in ("==", "<>", "<", "<=", ">", ">=") and not isinstance(left, np.ndarray) \
+                and not isinstance(right, np.ndarray):
+            return _enum_relation(op, left, right, node.span)
+        _no_enum(left if isinstance(left, EnumLiteral) else right, node.span)
     if isinstance(left, (str, Text)) or isinstance(right, (str, Text)):
         return _string_operation(op, left, right, node.span)
     if op in ("and", "or"):
@@ -549,6 +557,64 @@ class RecordValue:
         self.fields = fields
         self.constants = constants
         """The fields declared `constant`: readable, but no part of an equation between records."""
+
+
+class EnumLiteral:
+    """A literal of an enumeration while flattening: `E.two` is ordinal 2 of `E` (MLS 4.8.5). It takes
+    part in comparisons with values of its own type, `Integer(e)`, subscripts and bindings of
+    variables of type E; as a number (arithmetic, a Real or Integer variable) it is refused."""
+
+    __slots__ = ("type_name", "index", "name")
+
+    def __init__(self, type_name: str, index: int, name: str) -> None:
+        self.type_name = type_name
+        self.index = index
+        self.name = name
+
+    def __int__(self) -> int:  # a subscript `x[E.two]`
+        return self.index
+
+    def __float__(self) -> float:
+        return float(self.index)
+
+    def __repr__(self) -> str:
+        return f"{self.type_name}.{self.name}"
+
+
+def _enum_relation(op: str, left, right, span):
+    """`left op right` where a side is an enumeration literal: both of one enumeration, or a
+    literal against a variable (whose type the symbols do not carry); never a number."""
+    for value, other in ((left, right), (right, left)):
+        if isinstance(value, EnumLiteral):
+            if isinstance(other, EnumLiteral) and other.type_name != value.type_name:
+                raise SymbolicError(f"`{value!r}` and `{other!r}` are literals of different enumerations",
+                                    span, "EF008")
+            if not isinstance(other, EnumLiteral) and (isinstance(other, (int, float, np.ndarray))
+                                                       or (isinstance(other, se.Basic) and other.is_Number)):
+                raise SymbolicError(f"`{value!r}` is an enumeration literal, compared with a number; "
+                                    f"compare with `Integer({value!r})` (MLS 4.8.5)", span, "EF008")
+    return _RELATIONS[op](se.Integer(int(left)) if isinstance(left, EnumLiteral) else as_number(left),
+                          se.Integer(int(right)) if isinstance(right, EnumLiteral) else as_number(right))
+
+
+def _no_enum(value, span):
+    if isinstance(value, EnumLiteral):
+        raise SymbolicError(f"`{value!r}` is an enumeration literal, not a number: use `Integer({value!r})` "
+                            "(MLS 4.8.5)", span, "EF008")
+
+
+def _integer_of(node, args):
+    """`Integer(e)`: the ordinal of an enumeration value (MLS 4.8.5.2)."""
+    _arity(node, args, 1)
+    value = args[0]
+    if isinstance(value, np.ndarray):
+        return _elementwise(lambda v: _integer_of(node, [v]), value)
+    if isinstance(value, EnumLiteral):
+        return se.Integer(value.index)
+    if isinstance(value, se.Basic) and not value.is_Number:
+        return value  # a variable of an enumeration type holds its ordinal
+    raise SymbolicError("`Integer()` converts an enumeration value to its ordinal; for a number use "
+                        "`integer()`", node.span, "EF105")
 
 
 def _no_record(value, span):
@@ -896,7 +962,7 @@ BUILTIN_NAMES = frozenset(
         "der", "pre", "min", "max", "mod", "rem", "div", "atan2", "sum", "product", "size",
         "ndims", "ones", "zeros", "fill", "identity", "transpose", "cross", "linspace",
         "scalar", "vector", "matrix", "cat", "diagonal", "outerProduct", "skew", "symmetric", "array",
-        "delay", "String",
+        "delay", "String", "Integer",
     })
 """Every function name `to_symbolic` knows itself (SPEC §1.4)."""
 
@@ -1149,6 +1215,7 @@ def _linspace(node, args):
 
 _ARRAY_AND_BINARY = {
     "pre": lambda node, args: pre_value(args[0], node.span),
+    "Integer": _integer_of,
     "min": _min_max(se.Min), "max": _min_max(se.Max),
     "mod": _binary_math(_mod, True), "rem": _binary_math(lambda x, y: x - _div(x, y) * y, True),
     "div": _binary_math(_div, True), "atan2": _binary_math(se.atan2),

@@ -444,6 +444,9 @@ class ShortClassBody(Node):
     modification: Modification | None = None
     annotation: "Annotation | None" = None
     """`annotation(...)` after the short class definition."""
+    literals: tuple[str, ...] = ()
+    """`type E = enumeration(a, b, c)`: the literals in order (the base is then `Integer`: literal
+    k has the ordinal k, MLS 4.8.5)."""
 
 
 @dataclass(frozen=True)

@@ -395,12 +395,19 @@ class AstBuilder:
         return _Spec(name.value, body, desc.text, span)
 
     def enum_class_specifier(self, span, children):
-        self._unsupported(children[1])
-        body = ast.ShortClassBody(ast.ComponentRef((ast.RefPart("Integer"),)), span=span)
-        return _Spec(children[0].value, body, _description(children).text, span)
+        literals = next((c for c in children[2:] if isinstance(c, tuple)), ())
+        if any(isinstance(c, Token) and c.type == "ENUM_UNSPECIFIED" for c in children):
+            self._unsupported(children[1], f"`enumeration(:)` {OUTSIDE}")
+        description = _description(children)
+        body = ast.ShortClassBody(ast.ComponentRef((ast.RefPart("Integer"),)), annotation=description.annotation,
+                                  literals=literals, span=span)
+        return _Spec(children[0].value, body, description.text, span)
 
     def enum_list(self, span, children):
-        return None
+        return children[0] if len(children) == 1 and isinstance(children[0], Token) else tuple(children)
+
+    def enum_literal(self, span, children):
+        return children[0].value
 
     def composition(self, span, children):
         elements, equations, algorithms, annotation = [], [], [], None

@@ -18,7 +18,7 @@ Error codes of the parse stage (`EP`):
 | EP011 | the file is not valid UTF-8                                          |
 | EP012 | the file is binary (contains a NUL byte)                             |
 | EP013 | the file defines no class                                            |
-| EP014 | a Modelica construct outside the .mph subset (`replaceable`, `redeclare`, `inner`, `outer`, `stream`, `expandable`, `external`, `operator`, enumerations, conditional components) |
+| EP014 | a Modelica construct outside the .mph subset (`replaceable`, `redeclare`, `inner`, `outer`, `stream`, `expandable`, `external`, `operator`, `enumeration(:)`, conditional components) |
 | EP015 | two variability or two causality prefixes on one declaration         |
 | EP016 | chained non-associative operator (`a^b^c`, `a < b < c`)              |
 | EP017 | positional argument after a named one                                |
@@ -44,7 +44,7 @@ from .engine import end_token
 from .source import SourceFile, Span, register
 
 UNSUPPORTED_WORDS = ("replaceable", "redeclare", "inner", "outer", "stream", "expandable", "external",
-                     "constrainedby", "operator", "enumeration", "pure", "impure")
+                     "constrainedby", "operator", "pure", "impure")
 OPENERS = {"LPAR": "RPAR", "LSQB": "RSQB", "LBRACE": "RBRACE"}
 CLOSERS = {close: open_ for open_, close in OPENERS.items()}
 INFIX = {"STAR", "SLASH", "DOTSTAR", "DOTSLASH", "CARET", "DOTCARET", "LT", "LE", "GT", "GE", "EQEQ", "NE",

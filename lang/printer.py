@@ -315,6 +315,8 @@ def _class_lines(cls: ast.ClassDef, indent: int) -> list[str]:
     head = (("final " if cls.final else "") + ("encapsulated " if cls.encapsulated else "")
             + ("partial " if cls.partial else "") + f"{cls.restriction} {cls.name}")
     body = cls.body
+    if isinstance(body, ast.ShortClassBody) and body.literals:
+        return [f"{pad}{head} = enumeration({', '.join(body.literals)}){_description(cls.description, body.annotation)};"]
     if isinstance(body, ast.ShortClassBody):
         return [f"{pad}{head} = {_type_prefix(body.prefix)}{print_ref(body.base)}{_dims(body.dims)}"
                 f"{print_modification(body.modification)}{_description(cls.description, body.annotation)};"]

@@ -184,6 +184,13 @@ HOSTILE_DECLARATIONS = (
     "parameter Real tab[2, 2] = [1, 2; 3];", "Real q2 = if time > 1 then {1, 2} else 3;",
     "parameter Real big2 = 1e308 * 10;", "Real x3[1000000];", "constant Real c1 = time;",
     "parameter Real p2(min = 1, max = 0) = 0.5;", "Real s2 = sum(i for i in 1:100000000);",
+    "type EE = enumeration(a, b); EE ee = EE.c;", "type EE = enumeration(a, b); Real ee = EE.a * 2;",
+    "type EE = enumeration(a, b); parameter EE pe = 1;", "type EE = enumeration(a, a, max);",
+    "type EE = enumeration(a, b); Real ve[EE] = {1, 2, 3};", "type EE = enumeration(:); EE ee;",
+    "record RR Real a; Real b = 1; end RR; RR rr = RR(time);", "record RR Real a; end RR; RR rr = RR(b = 1);",
+    "record RR Real a; end RR; Real xr = RR(1) + 1;", "record RR Real a; end RR; RR rr = 3;",
+    "record RR Real a; end RR; RR r1(a = time); RR r2 = r1; Real bad = sin(r2);",
+    "record RR Real a; end RR; RR rs[2] = {RR(1)};",
 )
 HOSTILE_EQUATIONS = (
     "x = 1/0;", "der(time) = 1;", "time = 1;", "connect(x, x);", "der(der(der(q))) = q;", "0 = 0;",

@@ -59,3 +59,12 @@ def test_misused_records_are_located(tmp_path, equation, code, fragment):
         mphlang.load(path).check()
     message = str(caught.value)
     assert f"{path}:9:" in message and f"error[{code}]" in message and fragment in message, message
+
+
+def test_a_record_bound_to_a_number_is_located(tmp_path):
+    path = tmp_path / "M.mph"
+    path.write_text("model M\n  record R\n    Real a;\n  end R;\n  R r = 3;\nend M;\n")
+    with pytest.raises(CompileError) as caught:
+        mphlang.load(path).check()
+    message = str(caught.value)
+    assert f"{path}:5:9:" in message and "error[EF101]" in message and "is no record value" in message, message

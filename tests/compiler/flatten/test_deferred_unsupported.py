@@ -14,7 +14,7 @@ from mphlang.lang.diagnostics import CompileError
 from mphlang.lang.parser import parse
 
 LIBRARY = """package P
-  type Color = enumeration(red, green);
+  type Color = enumeration(:);
   model WithCondition
     Real y = 1 if false;
   end WithCondition;
@@ -43,8 +43,7 @@ def test_unused_classes_with_unsupported_constructs_do_not_refuse_the_file():
 @pytest.mark.parametrize("use, line, word", [
     ("model M\n  P.WithCondition w;\nend M;\n", 4, "conditional components"),
     ("model M\n  extends P.WithCondition;\nend M;\n", 4, "conditional components"),
-    ("model M\n  P.Color c;\nend M;\n", 2, "enumeration"),
-    ("model M\n  Real c = if P.Color.red == P.Color.red then 1 else 0;\nend M;\n", 2, "enumeration"),
+    ("model M\n  P.Color c;\nend M;\n", 2, "enumeration(:)"),
     ("model M\n  Real y = P.external_f(time);\nend M;\n", 9, "external"),
 ])
 def test_a_used_class_reports_its_unsupported_construct_with_the_use(use, line, word):
