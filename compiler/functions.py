@@ -80,9 +80,9 @@ def _check_model_only(statements, variables: set[str]) -> None:
 
 
 def _inlinable(statement: ast.Statement) -> bool:
-    if isinstance(statement, ast.Assignment):
+    if isinstance(statement, ast.Assignment):  # a whole variable, or a field of a record (`r.a := x`)
         return len(statement.targets) == 1 and statement.targets[0] is not None \
-            and len(statement.targets[0].parts) == 1 and not statement.targets[0].parts[0].subscripts
+            and not any(part.subscripts for part in statement.targets[0].parts)
     if isinstance(statement, ast.IfStatement):
         bodies = [body for _, body in statement.branches] + [statement.else_body]
         return all(_inlinable(s) for body in bodies for s in body)
@@ -297,9 +297,57 @@ def _run(builder, info: FunctionInfo, statements, env: dict, kept) -> None:
             if any(c.name == target.parts[0].name for c in info.inputs):
                 raise StructuralError("EF107", f"`{target.dotted}` is an input of `{info.cls.full_name}` and "
                                       "cannot be assigned (MLS 12.2)", target.span)
-            env[target.parts[0].name] = _evaluate(builder, info, statement.value, env, info.cls, kept)
+            value = _evaluate(builder, info, statement.value, env, info.cls, kept)
+            if len(target.parts) > 1:
+                value = _with_field(builder, info, env, target, value)
+            env[target.parts[0].name] = value
         else:
             _run_if(builder, info, statement, env, kept)
+
+
+def _with_field(builder, info: FunctionInfo, env: dict, target: ast.ComponentRef, value) -> RecordValue:
+    """The record variable `target.parts[0]` with field `target.parts[1:]` set to `value` (a record
+    not assigned before starts from its fields' declared values)."""
+    name = target.parts[0].name
+    record = env.get(name)
+    if record is None:
+        record = _record_start(builder, info, name, target)
+    if not isinstance(record, RecordValue):
+        raise StructuralError("EF102", f"`{name}` is not a record: `{target.dotted}` cannot be assigned",
+                              target.span)
+    return _replace_field(record, [p.name for p in target.parts[1:]], value, target)
+
+
+def _replace_field(record: RecordValue, path: list[str], value, target: ast.ComponentRef) -> RecordValue:
+    head = path[0]
+    if head not in record.fields and head not in record.declared:
+        raise StructuralError("EF102", f"the record `{record.type_name}` has no field `{head}`", target.span)
+    if len(path) > 1:
+        inner = record.fields.get(head)
+        if not isinstance(inner, RecordValue):
+            raise StructuralError("EF102", f"`{head}` of `{target.parts[0].name}` is not a record", target.span)
+        value = _replace_field(inner, path[1:], value, target)
+    fields = dict(record.fields)
+    fields[head] = value
+    return RecordValue(record.type_name, fields, record.constants, record.declared)
+
+
+def _record_start(builder, info: FunctionInfo, name: str, target: ast.ComponentRef) -> RecordValue:
+    """The value of record variable `name` of the function before any assignment: its fields' bindings."""
+    comp = next((c for c in info.outputs + info.locals if c.name == name), None)
+    cls = builder.world.resolve_class_ref(comp.type_name, info.cls, comp.type_name.span) if comp is not None else None
+    if cls is None or cls.restriction not in RECORD_KINDS:
+        raise StructuralError("EF102", f"`{name}` is not a record: `{target.dotted}` cannot be assigned", target.span)
+    components = [c for c, _owner, _via in builder.class_info(cls).components]
+    values: dict = {}
+    for field in components:
+        binding = field.modification.binding if field.modification is not None else None
+        if binding is not None:
+            values[field.name] = _evaluate(builder, FunctionInfo(cls, (), (), tuple(components), (), True),
+                                           binding, values, cls, None)
+    return RecordValue(cls.full_name, values,
+                       frozenset(c.name for c in components if c.prefix.variability == "constant"),
+                       tuple(c.name for c in components))
 
 
 def _run_if(builder, info: FunctionInfo, statement: ast.IfStatement, env: dict, kept) -> None:
@@ -324,10 +372,20 @@ def _run_if(builder, info: FunctionInfo, statement: ast.IfStatement, env: dict, 
         values = [(branch_env.get(name), condition) for branch_env, condition in outcomes]
         if any(v is None for v, _ in values):
             continue  # assigned in some branches only and unset before: stays unset
-        if len(values) == 1 or all(_same(v, values[0][0]) for v, _ in values):
-            env[name] = values[0][0]
-        else:
-            env[name] = symbolic.piecewise(values)
+        env[name] = _merged(values)
+
+
+def _merged(values: list):
+    """One value from the (value, condition) pairs of the branches of an `if`: a Piecewise, field by
+    field for records (a field missing in some branch stays unset)."""
+    if len(values) == 1 or all(_same(v, values[0][0]) for v, _ in values):
+        return values[0][0]
+    first = values[0][0]
+    if isinstance(first, RecordValue) and all(isinstance(v, RecordValue) for v, _ in values):
+        fields = {name: _merged([(v.fields[name], c) for v, c in values]) for name in first.fields
+                  if all(name in v.fields for v, _ in values)}
+        return RecordValue(first.type_name, fields, first.constants, first.declared)
+    return symbolic.piecewise(values)
 
 
 def _same(a, b) -> bool:
@@ -355,4 +413,11 @@ def _output(info: FunctionInfo, env: dict, node: ast.Call, k: int = 0):
     name = info.outputs[k].name
     if name not in env:
         raise StructuralError("EF105", f"output `{name}` of `{info.cls.full_name}` is never assigned", node.span)
-    return env[name]
+    value = env[name]
+    if isinstance(value, RecordValue) and value.declared:  # built field by field: complete, in order
+        missing = [f for f in value.declared if f not in value.fields]
+        if missing:
+            raise StructuralError("EF105", f"field `{missing[0]}` of output `{name}` of `{info.cls.full_name}` is "
+                                  "never assigned", node.span)
+        value = RecordValue(value.type_name, {f: value.fields[f] for f in value.declared}, value.constants)
+    return value

@@ -550,13 +550,16 @@ class RecordValue:
     """The value of a record of class `type_name` while flattening (compiler/records.py): each
     field's value by name, in declaration order. It is no number: arithmetic on it is refused."""
 
-    __slots__ = ("type_name", "fields", "constants")
+    __slots__ = ("type_name", "fields", "constants", "declared")
 
-    def __init__(self, type_name: str, fields: dict, constants: frozenset = frozenset()) -> None:
+    def __init__(self, type_name: str, fields: dict, constants: frozenset = frozenset(),
+                 declared: tuple = ()) -> None:
         self.type_name = type_name
         self.fields = fields
         self.constants = constants
         """The fields declared `constant`: readable, but no part of an equation between records."""
+        self.declared = declared
+        """While a function builds it field by field: every field of the type, in order (else empty)."""
 
 
 class EnumLiteral:

@@ -1,5 +1,5 @@
 """Record values (compiler/records.py, MLS 12.6): a record used as a value in bindings, modifiers and
-equations, record constructors, records as inputs of inlined functions; each checked by simulating
+equations, record constructors, records as inputs and outputs of inlined functions; each checked by simulating
 (the values are closed-form functions of time) and each misuse by its located message."""
 
 from __future__ import annotations
@@ -27,11 +27,18 @@ def records():
     ("rs[1].a", lambda t: t), ("rs[2].a", lambda t: 3 + 0 * t), ("rs[2].b", lambda t: 4 + 0 * t),
     ("pair.first.a", lambda t: 1 + 0 * t), ("pair.first.b", lambda t: t), ("pair.second.a", lambda t: -t),
     ("w", lambda t: t + 20 + 7), ("v", lambda t: 5 + 60 + 7 + 0 * t),
+    ("made.a", lambda t: t), ("r5.a", lambda t: t), ("r5.b", lambda t: -t),
 ])
 def test_record_values_reach_every_field(records, name, value):
     assert records.status == "success"
     t = np.asarray(records.t)
     np.testing.assert_allclose(np.asarray(records[name]), value(t), rtol=1e-12, atol=1e-12)
+
+
+def test_a_record_output_built_in_branches_keeps_the_declared_value_where_not_assigned(records):
+    t, b = np.asarray(records.t), np.asarray(records["made.b"])
+    np.testing.assert_allclose(b[t < 0.5 - 1e-9], 2.0)
+    np.testing.assert_allclose(b[t > 0.5 + 1e-9], 3 * t[t > 0.5 + 1e-9], rtol=1e-12)
 
 
 def test_an_outer_record_binding_overrides_the_fields_own_modifiers(tmp_path):
