@@ -87,7 +87,8 @@ def _components(tree: InstanceTree) -> dict[str, str | None]:
         if node.cls.is_builtin or node.in_connector:
             continue
         out[node.path] = parent
-        stack += [(child, node.path) for child in reversed(list(node.children.values()))]
+        stack += [(child, node.path) for child in reversed(list(node.children.values()))
+                  if child.parent == node.path]  # an `outer` component is counted where its inner is
     return out
 
 

@@ -49,6 +49,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI027 | a connector component declared `parameter` or `constant` (MLS §9.3) |
 | EI028 | `time` used in a connector or record (MLS §3.6.7) |
 | EI029 | one element modified twice in a modification (MLS §7.2.4) |
+| EI031 | an `outer` component that is modified, or does not match its `inner` one (type, sizes; MLS §5.4) |
 | EI030 | an enumeration literal written twice, or named like an attribute (`min`, `start`, ...; MLS §4.8.5) |
 | EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
 | EF002 | `connect` of connectors with different structure |
@@ -231,6 +232,8 @@ class Flattener:
         self._check_modifiers(node)
         level = _component_of(node, self.tree) if node.path else ""
         for child in node.children.values():
+            if child.parent != node.path:  # an `outer` component: the inner instance, flattened where it is
+                continue
             if not node.in_connector and (child.is_connector or _plain_input(child)):
                 self.interfaces.append((child, level))
             self._instance(child)

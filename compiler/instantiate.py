@@ -16,6 +16,7 @@ type and constant names are looked up.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field, replace
 from itertools import product
 
@@ -27,6 +28,8 @@ from ..lang.source import Span
 from . import restrictions, symbolic
 from .containment import SizeBudget, check_nesting
 from .lookup import ClassRef, ClassWorld, Found, closest, extends_too_deep
+
+log = logging.getLogger(__name__)
 
 ATTRIBUTES = ("start", "fixed", "min", "max", "nominal", "unit", "displayUnit", "stateSelect", "quantity")
 """Attributes of the predefined types a modifier may set (Modelica §4.9)."""
@@ -130,7 +133,8 @@ class Instance:
             yield self
         else:
             for child in self.children.values():
-                yield from child.leaves()
+                if child.parent == self.path:  # not an `outer` component (the inner one's leaves are its own)
+                    yield from child.leaves()
 
 
 @dataclass(frozen=True)
@@ -432,7 +436,7 @@ class Instantiator:
             current.children.clear()
             current.children.update(ordered)
             self.guarded(lambda c=current, i=info: self._check_modified_names(c, i))
-            stack.extend(reversed(list(ordered.values())))
+            stack.extend(reversed([c for c in ordered.values() if c.parent == current.path]))  # outer: elsewhere
 
     def _check_modified_names(self, node: Instance, info: ClassInfo) -> None:
         """EI009 for a modifier of an extends clause that names no component (MLS 7.2: a modification
@@ -470,12 +474,77 @@ class Instantiator:
         if path in self.failed:
             raise AlreadyReported(path)
         try:
-            created = self._make(node, comp, owner, via, info)
+            created = self._inner_of(node, comp) if comp.outer else None
+            created = created or self._make(node, comp, owner, via, info)
         except (StructuralError, CompileError):
             self.failed.add(path)
             raise
         node.children[name] = created
         return created
+
+    def _inner_of(self, node: Instance, comp: ast.Component) -> Instance | None:
+        """The instance an `outer` component of `node` stands for (MLS 5.4): the `inner` one of the
+        same name in the nearest enclosing instance, or, when there is none, one made at the top
+        level from the outer declaration (with a warning, as MLS 5.4 lets a tool do); None for an
+        `inner outer` one with nothing above it (it is then an inner of its own)."""
+        for ancestor in self._ancestors(node):
+            if ancestor.cls.is_builtin or ancestor.is_array:
+                continue
+            info = self.class_info(ancestor.cls)
+            position = info.by_name.get(comp.name)
+            if position is not None and info.components[position][0].inner:
+                inner = self.child(ancestor, comp.name)
+                self._check_outer(node, comp, inner)
+                return inner
+        if comp.inner:
+            return None
+        root = self.nodes[""]
+        if comp.name in root.children:
+            return root.children[comp.name]
+        log.warning("%s: no `inner %s` encloses `%s`: one is made at the top level from the outer "
+                    "declaration (MLS 5.4)", comp.span or "", comp.name, f"{node.path}.{comp.name}".lstrip("."))
+        owner = next(o for c, o, _via in self.class_info(node.cls).components if c is comp)
+        created = self._make(root, replace(comp, outer=False, inner=True), owner, (), self.class_info(root.cls))
+        root.children[comp.name] = created
+        return created
+
+    def _check_outer(self, node: Instance, comp: ast.Component, inner: Instance) -> None:
+        """EI031 unless the outer declaration `comp` of `node` can stand for `inner` (MLS 5.4): no
+        modification of it, and the inner of the same type (or a subtype) and the same sizes."""
+        modified = comp.modification is not None or not node.mod.children.get(comp.name, EMPTY).empty
+        if modified:
+            raise StructuralError("EI031", f"the outer component `{comp.name}` cannot be modified: its value "
+                                  "is the inner one's (MLS 5.4)", comp.span)
+        owner = next(o for c, o, _via in self.class_info(node.cls).components if c is comp)
+        type_cls, base, _mods, _prefix, type_dims = self._declared_type(comp, owner)
+        problem = None
+        if self._enumeration_of(type_cls) != inner.enumeration:
+            problem = "its enumeration type differs"
+        elif base.is_builtin != inner.cls.is_builtin or (base.is_builtin and base.name != inner.cls.name):
+            problem = f"it is {_kind(base)}, the inner one {_kind(inner.cls)}"
+        elif not base.is_builtin and not set(self.class_info(base).by_name) <= set(self.class_info(inner.cls).by_name):
+            problem = f"`{inner.cls.full_name}` is no subtype of `{base.full_name}`"
+        else:
+            dim_exprs = tuple(comp.dims) + tuple(comp.type_dims) + type_dims
+            if len(dim_exprs) != len(inner.dims):
+                problem = f"it has {len(dim_exprs)} dimension(s), the inner one {len(inner.dims)}"
+            elif not any(isinstance(e, ast.Colon) for e in dim_exprs) \
+                    and self._sizes(dim_exprs, node.path, owner, comp, EMPTY) != inner.dims:
+                problem = f"its sizes differ from the inner one's {list(inner.dims)}"
+        if problem:
+            raise StructuralError("EI031", f"the outer component `{comp.name}` does not match `inner` "
+                                  f"`{inner.path}`: {problem} (MLS 5.4)", comp.span,
+                                  (Note("the inner declaration", inner.decl.span if inner.decl else None),))
+
+    def _ancestors(self, node: Instance):
+        """The instances enclosing `node`, innermost first (array elements' arrays skipped)."""
+        parent = node.parent
+        while parent is not None:
+            ancestor = self.nodes.get(parent)
+            if ancestor is None:
+                return
+            yield ancestor
+            parent = ancestor.parent
 
     def _make(self, node: Instance, comp: ast.Component, owner: ClassRef,
               via: tuple[ast.Extends, ...], info: ClassInfo) -> Instance:
@@ -956,6 +1025,10 @@ def _as_int(value) -> int | None:
     except (TypeError, RuntimeError, ValueError):
         return None
     return int(number) if number.is_integer() else None
+
+
+def _kind(cls: ClassRef) -> str:
+    return f"a {cls.name}" if cls.is_builtin else f"of class `{cls.full_name}`"
 
 
 def _location(diag: Diagnostic) -> tuple:

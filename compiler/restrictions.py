@@ -216,7 +216,7 @@ def declaration_problems(comp: ast.Component, owner: ClassRef, declared: ClassRe
     class, prefixes merged along the way.
     """
     problems = []
-    if _is_partial(declared) or _is_partial(base):
+    if (_is_partial(declared) or _is_partial(base)) and not comp.outer:  # an outer one is its inner
         problems.append(_error("EI025", f"`{comp.name}` is an instance of the partial class "
                                f"`{base.full_name}` (MLS §4.4.2)", comp.span))
     first = comp.type_name.parts[0].name

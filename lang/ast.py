@@ -251,6 +251,10 @@ class Component(Node):
     description: str = ""
     annotation: Annotation | None = None
     protected: bool = False
+    inner: bool = False
+    """Declared `inner`: the `outer` components of that name below it are this one (MLS 5.4)."""
+    outer: bool = False
+    """Declared `outer`: it is the `inner` component of that name of the nearest enclosing instance."""
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from .source import Span
 MAX_INTEGER_DIGITS = 309
 """An integer literal with more digits than this is beyond any Real (Python would also refuse
 to convert one of over 4,300 digits)."""
-UNSUPPORTED_PREFIXES = {"REDECLARE", "INNER", "OUTER", "REPLACEABLE", "STREAM", "EXPANDABLE", "OPERATOR"}
+UNSUPPORTED_PREFIXES = {"REDECLARE", "REPLACEABLE", "STREAM", "EXPANDABLE", "OPERATOR"}
 OUTSIDE = "is not supported by mphlang (Modelica feature outside the .mph subset)"
 
 
@@ -464,6 +464,8 @@ class AstBuilder:
         return token
 
     def class_element(self, span, children):
+        for token in _tokens(children, "INNER", "OUTER"):  # only components are inner or outer here
+            self._unsupported(token, f"`{token.value}` on a class {OUTSIDE}")
         cls = _of_type(children, ast.ClassDef)
         return replace(cls, final=True) if _tokens(children, "FINAL") else cls
 
@@ -522,8 +524,12 @@ class AstBuilder:
         prefix, type_name, rest = _prefix_and_type(rest)
         decls = rest[-1]
         type_dims = _dims(rest[:-1])
+        inner, outer = bool(_tokens(children, "INNER")), bool(_tokens(children, "OUTER"))
+        if inner and outer:  # its own name means the outer one inside its declaration: not modelled
+            self._unsupported(_tokens(children, "INNER")[0], f"`inner outer` {OUTSIDE}")
         return Seq([ast.Component(d.name, type_name, prefix, final, d.dims, type_dims, d.modification,
-                                  d.description.text, d.description.annotation, span=d.span)
+                                  d.description.text, d.description.annotation, inner=inner, outer=outer,
+                                  span=d.span)
                     for d in decls.items], span)
 
     def type_prefix(self, span, children):

@@ -191,7 +191,8 @@ def _type_prefix(prefix: ast.TypePrefix) -> str:
 
 
 def _component(comp: ast.Component) -> str:
-    return (("final " if comp.final else "") + _type_prefix(comp.prefix) + print_ref(comp.type_name)
+    return (("final " if comp.final else "") + ("inner " if comp.inner else "") + ("outer " if comp.outer else "")
+            + _type_prefix(comp.prefix) + print_ref(comp.type_name)
             + _dims(comp.type_dims) + " " + comp.name + _dims(comp.dims)
             + print_modification(comp.modification) + _description(comp.description, comp.annotation) + ";")
 
