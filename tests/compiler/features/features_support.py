@@ -26,3 +26,18 @@ def simulate(package: str, model: str):
     result = mphlang.load(MODELS / f"{package}.mph", f"{package}.{model}").simulate()
     assert result.status == "success", result.message
     return result
+
+
+def refused(path: Path, text: str, line: int, code: str, fragment: str) -> str:
+    """Write `text` to `path`, check it, and assert the CompileError `code` at `line` says `fragment`."""
+    import pytest
+
+    import mphlang
+    from mphlang.lang.diagnostics import CompileError
+
+    path.write_text(text)
+    with pytest.raises(CompileError) as caught:
+        mphlang.load(path).check()
+    message = str(caught.value)
+    assert f"{path}:{line}:" in message and f"error[{code}]" in message and fragment in message, message
+    return message

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import mphlang
-from mphlang.lang.diagnostics import CompileError
+from features_support import refused
 
 MODEL = Path(__file__).parent / "models" / "Enumerations.mph"
 
@@ -54,13 +54,8 @@ def test_arrays_sized_and_summed_over_an_enumeration(result):
     ("Integer a = Integer(2.5);", "EF105", "`Integer()` converts an enumeration value"),
 ])
 def test_misused_literals_are_located(tmp_path, declarations, code, fragment):
-    path = tmp_path / "M.mph"
-    path.write_text("model M\n  type E = enumeration(one, two);\n  type F = enumeration(one, two);\n"
-                    f"  {declarations}\nend M;\n")
-    with pytest.raises(CompileError) as caught:
-        mphlang.load(path).check()
-    message = str(caught.value)
-    assert f"{path}:4:" in message and f"error[{code}]" in message and fragment in message, message
+    refused(tmp_path / "M.mph", "model M\n  type E = enumeration(one, two);\n  type F = enumeration(one, two);\n"
+            f"  {declarations}\nend M;\n", 4, code, fragment)
 
 
 @pytest.mark.parametrize("literals, fragment", [
@@ -68,9 +63,5 @@ def test_misused_literals_are_located(tmp_path, declarations, code, fragment):
     ("low, max", "the literal `max` of `E` is the name of an attribute"),
 ])
 def test_bad_literal_lists_are_refused(tmp_path, literals, fragment):
-    path = tmp_path / "M.mph"
-    path.write_text(f"model M\n  type E = enumeration({literals});\n  E e = E.{literals.split(',')[0]};\nend M;\n")
-    with pytest.raises(CompileError) as caught:
-        mphlang.load(path).check()
-    message = str(caught.value)
-    assert f"{path}:2:" in message and "error[EI030]" in message and fragment in message, message
+    refused(tmp_path / "M.mph", f"model M\n  type E = enumeration({literals});\n  E e = E.{literals.split(',')[0]};\n"
+            "end M;\n", 2, "EI030", fragment)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import mphlang
-from mphlang.lang.diagnostics import CompileError
+from features_support import refused
 
 MODEL = Path(__file__).parent / "models" / "InnerOuter.mph"
 
@@ -54,11 +54,6 @@ def test_a_missing_inner_is_made_at_the_top_level_with_a_warning(caplog):
     ("outer Other world;", "`M.World` is no subtype of `M.Other`"),
 ])
 def test_an_outer_that_cannot_be_its_inner_is_located(tmp_path, outer, fragment):
-    path = tmp_path / "M.mph"
-    path.write_text("model M\n  model World\n    parameter Real g = 1;\n  end World;\n  model Other\n"
-                    "    parameter Real h = 1;\n  end Other;\n  model Part\n"
-                    f"    {outer}\n  end Part;\n  inner World world;\n  Part part;\nend M;\n")
-    with pytest.raises(CompileError) as caught:
-        mphlang.load(path).check()
-    message = str(caught.value)
-    assert f"{path}:9:" in message and "error[EI031]" in message and fragment in message, message
+    refused(tmp_path / "M.mph", "model M\n  model World\n    parameter Real g = 1;\n  end World;\n  model Other\n"
+            "    parameter Real h = 1;\n  end Other;\n  model Part\n"
+            f"    {outer}\n  end Part;\n  inner World world;\n  Part part;\nend M;\n", 9, "EI031", fragment)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import mphlang
-from mphlang.lang.diagnostics import CompileError
+from features_support import refused
 
 MODEL = Path(__file__).parent / "models" / "Records.mph"
 
@@ -59,19 +59,10 @@ def test_an_outer_record_binding_overrides_the_fields_own_modifiers(tmp_path):
     ("r = R(b = 1);", "EF105", "input `a` of `M.R` is not given"),
 ])
 def test_misused_records_are_located(tmp_path, equation, code, fragment):
-    path = tmp_path / "M.mph"
-    path.write_text(f"model M\n  record R\n    Real a;\n    Real b = 2;\n  end R;\n  R r;\n  Real x;\nequation\n"
-                    f"  {equation}\nend M;\n")
-    with pytest.raises(CompileError) as caught:
-        mphlang.load(path).check()
-    message = str(caught.value)
-    assert f"{path}:9:" in message and f"error[{code}]" in message and fragment in message, message
+    refused(tmp_path / "M.mph", "model M\n  record R\n    Real a;\n    Real b = 2;\n  end R;\n  R r;\n  Real x;\n"
+            f"equation\n  {equation}\nend M;\n", 9, code, fragment)
 
 
 def test_a_record_bound_to_a_number_is_located(tmp_path):
-    path = tmp_path / "M.mph"
-    path.write_text("model M\n  record R\n    Real a;\n  end R;\n  R r = 3;\nend M;\n")
-    with pytest.raises(CompileError) as caught:
-        mphlang.load(path).check()
-    message = str(caught.value)
-    assert f"{path}:5:9:" in message and "error[EF101]" in message and "is no record value" in message, message
+    refused(tmp_path / "M.mph", "model M\n  record R\n    Real a;\n  end R;\n  R r = 3;\nend M;\n", 5, "EF101",
+            "is no record value")
