@@ -8,6 +8,8 @@ the p vector and recomputes the dependent ones from the free ones, so a
 
 from __future__ import annotations
 
+import math
+
 import graphlib
 
 import symengine as se
@@ -82,8 +84,12 @@ def evaluate(expr, values: dict, default: float = 0.0, strict: bool = False) -> 
         return default
     if isinstance(expr, (int, float, bool)):
         return float(expr)
-    substituted = expr.xreplace({s: values[s] for s in expr.free_symbols if s in values}) \
-        if expr.free_symbols else expr
+    mapping = {s: values[s] for s in expr.free_symbols if s in values} if expr.free_symbols else {}
+    if mapping and not _floors_finite(expr, mapping):
+        if strict:
+            raise NotReal(f"`{symbolic.to_modelica(expr)}` takes floor or ceil of an infinite value")
+        return float("nan")
+    substituted = expr.xreplace(mapping) if mapping else expr
     try:
         return float(substituted)
     except (RuntimeError, TypeError, ValueError):
@@ -95,6 +101,27 @@ def evaluate(expr, values: dict, default: float = 0.0, strict: bool = False) -> 
     if strict:
         raise NotReal(f"`{symbolic.to_modelica(expr)}` is `{substituted}`")
     return float("nan")
+
+
+def _floors_finite(expr, mapping: dict) -> bool:
+    """Whether every floor/ceil in `expr` has a finite argument once `mapping` is substituted:
+    symengine evaluating floor of an infinite Float raises SIGFPE, which ends the process."""
+    floors: list = []
+
+    def collect(node) -> bool:
+        if api.kind(node) in ("floor", "ceil"):
+            floors.append(node)
+        return False  # visit every call
+
+    api.any_call(expr, collect)
+    for node in reversed(floors):  # inner ones first: evaluating an outer one evaluates them
+        try:
+            value = float(node.args[0].xreplace(mapping))
+        except (RuntimeError, TypeError, ValueError):
+            continue
+        if not math.isfinite(value):
+            return False
+    return True
 
 
 def _is_kept_call(node) -> bool:

@@ -20,6 +20,8 @@ Conventions every stage relies on:
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import replace
 from typing import Callable, Iterable
 
@@ -949,16 +951,31 @@ def _to_float(value, span) -> float:
 
 # ---------------------------------------------------------------- built-in calls
 
+def _finite_floor(x):
+    """floor(x), refused for an infinite or NaN constant: symengine's floor of an infinite Float
+    raises SIGFPE and ends the process (mod(1, 1e-320) divides by a subnormal)."""
+    if isinstance(x, se.Basic) and x.is_Number and not math.isfinite(complex(x).real if x.is_complex
+                                                                      and not x.is_real else float(x)):
+        raise SymbolicError(f"the value is not a finite number (`{x}`), so it has no floor")
+    return se.floor(x)
+
+
+def _finite_ceiling(x):
+    return -_finite_floor(-x)
+
+
 _MATH_1 = {
     "sin": se.sin, "cos": se.cos, "tan": se.tan, "asin": se.asin, "acos": se.acos,
     "atan": se.atan, "sinh": se.sinh, "cosh": se.cosh, "tanh": se.tanh, "exp": se.exp,
-    "log": se.log, "sqrt": se.sqrt, "abs": se.Abs, "sign": se.sign, "floor": se.floor,
-    "ceil": se.ceiling, "integer": se.floor,
+    "log": se.log, "sqrt": se.sqrt, "abs": se.Abs, "sign": se.sign, "floor": _finite_floor,
+    "ceil": _finite_ceiling, "integer": _finite_floor,
     "log10": lambda x: se.log(x) / se.log(se.Integer(10)),
 }
 
 _OPAQUE = ("noEvent", "smooth", "sample", "edge", "change", "initial", "terminal", "homotopy")
 """Built-ins kept as uninterpreted functions named as in Modelica."""
+_OPAQUE_ARITY = {"sample": 2, "smooth": 2, "edge": 1, "change": 1, "initial": 0, "terminal": 0}
+"""Their numbers of arguments (MLS 3.7): the event planning reads them positionally."""
 
 BUILTIN_NAMES = frozenset(
     set(_MATH_1) | set(_OPAQUE) | {
@@ -999,6 +1016,7 @@ def _call(conv: Converter, node: ast.Call):
     if name == "sample" and len(args) == 2 and api.is_number(args[1]) and not float(args[1]) > 0:
         raise SymbolicError(f"the interval of `sample` must be positive, not {float(args[1]):g}", node.span)
     if name in _OPAQUE:
+        _arity(node, args, _OPAQUE_ARITY.get(name, len(args)))
         return function(name)(*[as_number(a) for a in args])
     if conv.structural is not None and name in _SIZE_ARGUMENTS:
         first = _SIZE_ARGUMENTS[name]
@@ -1088,12 +1106,12 @@ def pre_value(value, span=None):
 
 
 def _mod(x, y):
-    return x - se.floor(x / y) * y
+    return x - _finite_floor(x / y) * y
 
 
 def _div(x, y):
     quotient = x / y
-    return se.sign(quotient) * se.floor(se.Abs(quotient))
+    return se.sign(quotient) * _finite_floor(se.Abs(quotient))
 
 
 def _binary_math(fn, divides: bool = False):

@@ -431,7 +431,7 @@ def _past_zero(g, t_event: float, k: int, t_end: float, g_new, rounding: float) 
     """
     target = np.sign(g_new[k])
     margin = min(max(PAST_ZERO * abs(g_new[k]), rounding), 0.5 * abs(g_new[k]))
-    step = np.spacing(t_event)
+    step = abs(np.spacing(t_event))  # np.spacing is negative below 0: the point would walk backwards
     while target != 0 and t_event < t_end:
         value = g(t_event)[k]
         if np.sign(value) == target and abs(value) >= margin:

@@ -348,3 +348,34 @@ def test_14_output_to_dev_null_and_standard_output(tmp_path, capsys):
     rows = captured.out.splitlines()
     assert rows[0] == "time,x" and len(rows) == 4 and float(rows[-1].split(",")[1]) == pytest.approx(math.exp(-1), rel=1e-5)
     assert captured.err.startswith("success: ") and "-> standard output" in captured.err
+
+
+# ---------------------------------------------------------------- finds of the 10^5 fuzz run
+
+
+def test_sample_with_one_argument_is_located(tmp_path):
+    message = refused(tmp_path, "model M\n  Real x(start = 1, fixed = true);\nequation\n  der(x) = -x;\n"
+                      "  when sample(x) then\n  end when;\nend M;\n", "EF101", 5)
+    assert "`sample` takes 2 argument(s), got 1" in message
+
+
+@pytest.mark.parametrize("declarations, code, line", [
+    ("  parameter Real f = mod(1, 1e-320);\n", "EF101", 2),
+    ("  parameter Real a = 1e-320;\n  parameter Real f = mod(1, a);\n", "EI005", 3),
+])
+def test_floor_of_an_infinite_value_is_located_not_a_crash(tmp_path, declarations, code, line):
+    """symengine's floor of an infinite Float raises SIGFPE: mod(1, 1e-320) ended the process."""
+    message = refused(tmp_path, f"model M\n{declarations}  Real x = f*time;\nend M;\n", code, line)
+    assert "not a finite number" in message or "floor or ceil of an infinite value" in message
+
+
+def test_state_events_before_time_zero(tmp_path):
+    """A bouncing ball started at t = -1: the event point was pushed past zero by a negative ulp
+    (np.spacing < 0 below 0), walked backwards, and a solver was asked to run from -0.75 to -1.55."""
+    path = write(tmp_path, "model M\n  Real h(start = 1, fixed = true);\n  Real v(start = 0, fixed = true);\n"
+                           "equation\n  der(h) = v;\n  der(v) = -9.81;\n  when h < 0 then\n    reinit(v, -0.8*pre(v));\n"
+                           "  end when;\n  annotation(experiment(StartTime = -1, StopTime = 0.5));\nend M;\n")
+    result = mphlang.load(path).simulate()
+    assert result.status == "success", result.message
+    first = -1 + math.sqrt(2 / 9.81)  # h = 1 - g (t + 1)^2 / 2 reaches 0
+    assert result.events[0][0] == pytest.approx(first, abs=1e-6)
