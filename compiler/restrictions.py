@@ -120,6 +120,9 @@ def _element_rule(kind: str, element) -> list[Diagnostic]:
     if not isinstance(element, ast.Component):
         return []
     prefix = element.prefix
+    if kind in ("connector", "record") and (element.inner or element.outer):
+        word = "inner" if element.inner else "outer"
+        return [_error("EI021", f"a {kind} cannot have `{word}` components (MLS §4.6)", element.span)]
     if kind == "record" and (prefix.flow or prefix.causality):
         word = "flow" if prefix.flow else prefix.causality
         return [_error("EI021", f"a record cannot have `{word}` components (MLS §4.6)", element.span)]
