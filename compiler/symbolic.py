@@ -954,8 +954,7 @@ def _to_float(value, span) -> float:
 def _finite_floor(x):
     """floor(x), refused for an infinite or NaN constant: symengine's floor of an infinite Float
     raises SIGFPE and ends the process (mod(1, 1e-320) divides by a subnormal)."""
-    if isinstance(x, se.Basic) and x.is_Number and not math.isfinite(complex(x).real if x.is_complex
-                                                                      and not x.is_real else float(x)):
+    if isinstance(x, se.Basic) and x.is_Number and x.is_real and not math.isfinite(float(x)):
         raise SymbolicError(f"the value is not a finite number (`{x}`), so it has no floor")
     return se.floor(x)
 
