@@ -49,6 +49,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI027 | a connector component declared `parameter` or `constant` (MLS §9.3) |
 | EI028 | `time` used in a connector or record (MLS §3.6.7) |
 | EI029 | one element modified twice in a modification (MLS §7.2.4) |
+| EI032 | a conditional component read outside `connect`, or referred to while absent; a condition that is not a Boolean parameter (MLS §4.4.5) |
 | EI031 | an `outer` component that is modified, or does not match its `inner` one (type, sizes; MLS §5.4) |
 | EI030 | an enumeration literal written twice, or named like an attribute (`min`, `start`, ...; MLS §4.8.5) |
 | EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
@@ -98,7 +99,7 @@ from .algorithms import flatten_algorithm
 from .funcbody import FunctionTable
 from .functions import call_function, call_outputs
 from .instantiate import (
-    ATTRIBUTES, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate,
+    ATTRIBUTES, AbsentComponent, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate,
 )
 from .lookup import ClassRef, ClassWorld, closest
 from .records import RECORD_KINDS, pick_bound
@@ -630,7 +631,10 @@ class Flattener:
         for ref in (eq.a, eq.b):
             def index_value(sub, end, ref=ref):
                 return self.builder._index(sub, scope.path, scope.lexical, scope.loop, end)
-            target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value)
+            try:
+                target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value, connect=True)
+            except AbsentComponent:
+                return  # a connect to a conditional component that is absent is removed (MLS 4.4.5)
             sides.append(self._connectors(target, ref, scope))
         a_list, b_list = sides
         if len(a_list) != len(b_list):

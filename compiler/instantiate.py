@@ -160,6 +160,10 @@ class StructuralError(Exception):
         self.diagnostic = Diagnostic(code, message, span, notes)
 
 
+class AbsentComponent(StructuralError):
+    """A reference to a conditional component whose condition is false (a `connect` to it is dropped)."""
+
+
 class AlreadyReported(Exception):
     """A name whose declaration already failed with a reported error; the use is skipped silently."""
 
@@ -214,6 +218,8 @@ class Instantiator:
         self._evaluating: list[str] = []
         self._error_keys: set = set()
         self.failed: set[str] = set()
+        self.absent: set[str] = set()
+        """Paths of the conditional components whose condition is false (MLS 4.4.5): never instantiated."""
         self.evaluated: dict[str, str] = {}
         """Parameters whose values were needed while flattening (path -> what needed it first):
         changing one of them changes the model itself, not a value of its generated code."""
@@ -471,9 +477,14 @@ class Instantiator:
             return None
         comp, owner, via = info.components[position]
         path = f"{node.path}.{name}" if node.path else name
+        if path in self.absent:
+            return None
         if path in self.failed:
             raise AlreadyReported(path)
         try:
+            if comp.condition is not None and not self._present(node, comp, owner):
+                self.absent.add(path)
+                return None
             created = self._inner_of(node, comp) if comp.outer else None
             created = created or self._make(node, comp, owner, via, info)
         except (StructuralError, CompileError):
@@ -481,6 +492,27 @@ class Instantiator:
             raise
         node.children[name] = created
         return created
+
+    def _present(self, node: Instance, comp: ast.Component, owner: ClassRef) -> bool:
+        """The value of the condition of conditional component `comp` of `node` (MLS 4.4.5: a
+        Boolean scalar parameter expression, evaluated where the component is declared)."""
+        value = self.evaluate(comp.condition, node.path, owner, {}, f"the condition of `{comp.name}`")
+        if isinstance(value, np.ndarray) or not symbolic.api.is_boolean_atom(value):
+            raise StructuralError("EI032", f"the condition of `{comp.name}` must be a Boolean scalar, got "
+                                  f"`{value}` (MLS 4.4.5)", comp.condition.span)
+        return value == symbolic.se.true
+
+    def _absent(self, path: str, ref: ast.ComponentRef, connect: bool) -> AbsentComponent:
+        return AbsentComponent("EI032", f"`{path}` is a conditional component whose condition is false: it "
+                               "is not part of the model" + ("" if connect else ", so nothing can refer to it "
+                                                             "(MLS 4.4.5)"), ref.span)
+
+    def _check_unconditional(self, inst: Instance, ref: ast.ComponentRef, connect: bool) -> None:
+        """MLS 4.4.5: a conditional component is only modified or connected, never read by name."""
+        if not connect and inst.decl is not None and inst.decl.condition is not None:
+            raise StructuralError("EI032", f"`{inst.path}` is a conditional component: it can only be modified "
+                                  "or used in `connect` equations (MLS 4.4.5)", ref.span,
+                                  (Note("declared with a condition here", inst.decl.condition.span),))
 
     def _inner_of(self, node: Instance, comp: ast.Component) -> Instance | None:
         """The instance an `outer` component of `node` stands for (MLS 5.4): the `inner` one of the
@@ -703,10 +735,11 @@ class Instantiator:
     # ------------------------------------------------------------ name resolution
 
     def locate(self, ref: ast.ComponentRef, scope: str | None, lexical: ClassRef | None,
-               loop: dict, index_value) -> object:
+               loop: dict, index_value, connect: bool = False) -> object:
         """What `ref` names: an Instance, an array of Instances, a loop value, or a package constant (Found).
 
         `index_value(expr, end)` evaluates a subscript to an integer (or an array of them).
+        `connect`: the name is an argument of a `connect` (the only use of a conditional component).
         """
         first = ref.parts[0]
         if not ref.is_global and first.name in loop and len(ref.parts) == 1 and not first.subscripts:
@@ -715,7 +748,10 @@ class Instantiator:
         if node is not None:
             target = self.child(node, first.name)
             if target is not None:
-                return self._walk(target, ref.parts, ref, index_value)
+                return self._walk(target, ref.parts, ref, index_value, connect)
+            path = f"{node.path}.{first.name}" if node.path else first.name
+            if path in self.absent:
+                raise self._absent(path, ref, connect)
         found = self.world.lookup_first(first.name, None if ref.is_global else lexical)
         if found is None:
             extra = list(node.children) if node is not None else []
@@ -723,22 +759,28 @@ class Instantiator:
             raise self.world.unknown(first.name, ref.span, None, lexical, extra)
         return self._walk_class(found, ref, scope, index_value)
 
-    def _walk(self, target, parts, ref: ast.ComponentRef, index_value):
+    def _walk(self, target, parts, ref: ast.ComponentRef, index_value, connect: bool = False):
         """Follow the parts of `ref` below the instance (or array of instances) `target`."""
         for position, part in enumerate(parts):
             if position > 0:
-                target = _map_instances(lambda inst, n=part.name: self._member(inst, n, ref), target)
+                target = _map_instances(lambda inst, n=part.name: self._member(inst, n, ref, connect), target)
+            else:
+                self._check_unconditional(target, ref, connect)
             if part.subscripts:
                 target = _map_instances(lambda inst, p=part: self._subscript(inst, p, ref, index_value), target)
         return target
 
-    def _member(self, inst: Instance, name: str, ref: ast.ComponentRef) -> Instance:
+    def _member(self, inst: Instance, name: str, ref: ast.ComponentRef, connect: bool = False) -> Instance:
         if inst.is_array:  # `m.s` of an array of components is the array of the elements' `s`
             out = np.empty(inst.dims, dtype=object)
             for index, element in inst.elements.items():
-                out[tuple(i - 1 for i in index)] = self._member(element, name, ref)
+                out[tuple(i - 1 for i in index)] = self._member(element, name, ref, connect)
             return out
         found = self.child(inst, name)
+        if found is None and f"{inst.path}.{name}" in self.absent:
+            raise self._absent(f"{inst.path}.{name}", ref, connect)
+        if found is not None:
+            self._check_unconditional(found, ref, connect)
         if found is not None and self._protected(inst, name):
             raise StructuralError("EN006", f"`{inst.path}.{name}` is protected: it can be used only inside "
                                   f"`{inst.cls.full_name}` (MLS §4.1)", ref.span)

@@ -100,10 +100,13 @@ def _double_declarations(cls: ClassRef) -> list[Diagnostic]:
 
 
 def _specialized_rules(cls: ClassRef) -> list[Diagnostic]:
-    """MLS §4.6: what connectors, records and packages may not contain."""
+    """MLS §4.6: what connectors, records, packages and functions may not contain."""
     kind, body = cls.cdef.restriction, cls.cdef.body
-    if kind not in ("connector", "record", "package") or not isinstance(body, ast.LongClassBody):
+    if kind not in ("connector", "record", "package", "function") or not isinstance(body, ast.LongClassBody):
         return []
+    if kind == "function":  # its variables are its interface and locals: none can be absent (MLS 12.2)
+        return [_error("EI021", f"a function cannot have conditional components (`{e.name} if ...`, MLS §12.2)",
+                       e.condition.span) for e in body.elements if isinstance(e, ast.Component) and e.condition]
     problems = []
     if kind in ("connector", "record"):
         for section in body.equations + body.algorithms:

@@ -255,6 +255,8 @@ class Component(Node):
     """Declared `inner`: the `outer` components of that name below it are this one (MLS 5.4)."""
     outer: bool = False
     """Declared `outer`: it is the `inner` component of that name of the nearest enclosing instance."""
+    condition: Expr | None = None
+    """`Resistor r if useR;`: present only when this parameter expression is true (MLS 4.4.5)."""
 
 
 @dataclass(frozen=True)

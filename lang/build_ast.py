@@ -77,11 +77,18 @@ _NO_TEXT = _Text("", None)
 
 
 class _Decl(_Value):
-    __slots__ = ("name", "dims", "modification", "description")
+    __slots__ = ("name", "dims", "modification", "condition", "description")
 
-    def __init__(self, name, dims, modification, description, span):
-        self.name, self.dims, self.modification = name, dims, modification
+    def __init__(self, name, dims, modification, condition, description, span):
+        self.name, self.dims, self.modification, self.condition = name, dims, modification, condition
         self.description, self.span = description, span
+
+
+class _Condition(_Value):
+    __slots__ = ("expr",)
+
+    def __init__(self, expr, span):
+        self.expr, self.span = expr, span
 
 
 class _Args(_Value):
@@ -529,7 +536,7 @@ class AstBuilder:
             self._unsupported(_tokens(children, "INNER")[0], f"`inner outer` {OUTSIDE}")
         return Seq([ast.Component(d.name, type_name, prefix, final, d.dims, type_dims, d.modification,
                                   d.description.text, d.description.annotation, inner=inner, outer=outer,
-                                  span=d.span)
+                                  condition=d.condition, span=d.span)
                     for d in decls.items], span)
 
     def type_prefix(self, span, children):
@@ -558,12 +565,12 @@ class AstBuilder:
         return Seq(children, span)
 
     def component_declaration(self, span, children):
+        condition = _of_type(children, _Condition)
         return _Decl(children[0].value, _dims(children), _of_type(children, ast.Modification),
-                     _description(children), span)
+                     condition.expr if condition is not None else None, _description(children), span)
 
     def condition_attribute(self, span, children):
-        self._unsupported(children[0], f"conditional components (`if` after a declaration) are {OUTSIDE[3:]}")
-        return None
+        return _Condition(children[-1], span)
 
     # -- modifications
 

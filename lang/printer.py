@@ -194,7 +194,9 @@ def _component(comp: ast.Component) -> str:
     return (("final " if comp.final else "") + ("inner " if comp.inner else "") + ("outer " if comp.outer else "")
             + _type_prefix(comp.prefix) + print_ref(comp.type_name)
             + _dims(comp.type_dims) + " " + comp.name + _dims(comp.dims)
-            + print_modification(comp.modification) + _description(comp.description, comp.annotation) + ";")
+            + print_modification(comp.modification)
+            + (f" if {print_expr(comp.condition)}" if comp.condition is not None else "")
+            + _description(comp.description, comp.annotation) + ";")
 
 
 def _extends(ext: ast.Extends) -> str:
