@@ -50,6 +50,8 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EI028 | `time` used in a connector or record (MLS §3.6.7) |
 | EI029 | one element modified twice in a modification (MLS §7.2.4) |
 | EI032 | a conditional component read outside `connect`, or referred to while absent; a condition that is not a Boolean parameter (MLS §4.4.5) |
+| EI033 | a redeclaration of an element that is not replaceable, is a constant, has no inherited original, or changes its visibility (MLS §7.3) |
+| EI034 | a redeclared or constrained type that is no subtype of the constraining type (MLS §7.3.2) |
 | EI031 | an `outer` component that is modified, or does not match its `inner` one (type, sizes; MLS §5.4) |
 | EI030 | an enumeration literal written twice, or named like an attribute (`min`, `start`, ...; MLS §4.8.5) |
 | EF001 | no model, several candidate models and no `-m`, or `-m` naming a package, function or type |
@@ -244,6 +246,10 @@ class Flattener:
         """A modifier must name an existing component (EI009)."""
         declared = [c[0].name for c in self.tree.class_info(node.cls).components]
         for name, mod in node.mod.children.items():
+            if name not in declared and mod.redeclare and isinstance(mod.redeclare[0].element, ast.ClassDef):
+                found = self.tree.builder.world.member(node.cls, name)
+                if found is not None and found.cls is not None:
+                    continue  # `C c(redeclare model Load = R)`: used where `Load` is a type
             if name not in declared:
                 suggestions = closest(name, declared)
                 notes = [Note(f"did you mean {' or '.join(f'`{s}`' for s in suggestions)}?")] if suggestions else []

@@ -27,7 +27,7 @@ from ..lang.diagnostics import CompileError, Diagnostic, Note
 from ..lang.source import Span
 from . import restrictions, symbolic
 from .containment import SizeBudget, check_nesting
-from .lookup import ClassRef, ClassWorld, Found, closest, extends_too_deep
+from .lookup import BUILTINS, ClassRef, ClassWorld, Found, closest, extends_too_deep
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +54,19 @@ class BoundExpr:
 
 
 @dataclass(frozen=True)
+class Redeclared:
+    """A redeclaration (`redeclare B a(y = 8)`, `redeclare model M = X`) with the scope it was written in."""
+
+    element: ast.Component | ast.ClassDef
+    lexical: ClassRef
+    """Class where its type name is looked up."""
+    scope: str | None = None
+    """Instance path where the names of its own modification resolve."""
+    in_body: bool = False
+    """An element of a class body (`redeclare B a;`): it keeps its own visibility."""
+
+
+@dataclass(frozen=True)
 class Mod:
     """A merged modification: a binding and modifications of sub-elements."""
 
@@ -63,11 +76,13 @@ class Mod:
     each: bool = False
     final: bool = False
     span: Span | None = None
+    redeclare: tuple[Redeclared, ...] = ()
+    """The redeclarations of the element this modifies, outermost (the effective one) first (MLS 7.3)."""
 
     @property
     def empty(self) -> bool:
         """Whether the modification changes nothing."""
-        return self.binding is None and not self.children
+        return self.binding is None and not self.children and not self.redeclare
 
 
 EMPTY = Mod()
@@ -290,13 +305,15 @@ class Instantiator:
         components, equations, algorithms, owners = [], [], [], {}
         skipped: list[ast.Component] = []  # inherited after a declaration of the same name
         seen: set[str] = set()
+        redeclarations = {e.name: e for e in cls.elements() if isinstance(e, ast.Component) and e.redeclare}
         for element in cls.elements():
             if isinstance(element, ast.Extends):
                 base = self._base_class(element, cls)
                 if base is None:
                     continue
-                owners[id(element)] = cls
                 info = self.class_info(base, chain)
+                element = _with_redeclarations(element, info, redeclarations)
+                owners[id(element)] = cls
                 owners.update(info.extends_owner)
                 for comp, owner, via in info.components:
                     if comp.name not in seen:
@@ -306,9 +323,15 @@ class Instantiator:
                         skipped.append(comp)
                 equations += info.equations
                 algorithms += info.algorithms
+            elif isinstance(element, ast.Component) and element.redeclare:
+                continue  # it modifies the inherited element through its extends clause
             elif isinstance(element, ast.Component) and element.name not in seen:
                 seen.add(element.name)
                 components.append((element, cls, ()))
+        for name, element in redeclarations.items():
+            if name not in seen:
+                self.error("EI033", f"`redeclare {name}`: no base class of `{cls.name}` has an element `{name}` "
+                           "to redeclare (MLS 7.3)", element.span)
         self._check_duplicates(cls, components, skipped)
         if isinstance(cls.cdef.body, ast.LongClassBody):
             equations += [(section, cls) for section in cls.cdef.body.equations]
@@ -322,7 +345,8 @@ class Instantiator:
         kept = {comp.name: comp for comp, _owner, _via in components}
         inherited = {comp.name: comp for comp, _owner, via in components if via}
         for element in cls.elements():
-            if isinstance(element, ast.Component) and inherited.get(element.name) not in (None, element):
+            if isinstance(element, ast.Component) and not element.redeclare \
+                    and inherited.get(element.name) not in (None, element):
                 self.error("EI024", f"`{element.name}` is declared here and inherited with a different "
                            f"declaration (MLS §7.3)", element.span,
                            Note("the other declaration", inherited[element.name].span))
@@ -370,6 +394,11 @@ class Instantiator:
             binding = BoundExpr(modification.binding, scope, lexical)
         children: dict[str, Mod] = {}
         for argument in modification.arguments:
+            if isinstance(argument, ast.Redeclaration):
+                inner = self._redeclaration_mod(argument, scope, lexical)
+                head = argument.element.name
+                children[head] = self.merge(children[head], inner, head) if head in children else inner
+                continue
             inner = self.mod_from_ast(argument.modification, scope, lexical, argument.final, argument.each)
             inner = replace(inner, span=argument.span)
             for name in reversed(argument.name[1:]):
@@ -378,12 +407,22 @@ class Instantiator:
             children[head] = self.merge(children[head], inner, head) if head in children else inner
         return Mod(binding, children, each, final, modification.span)
 
+    def _redeclaration_mod(self, argument: ast.Redeclaration, scope: str | None, lexical: ClassRef | None) -> Mod:
+        """The Mod of `redeclare ...` in a modification: the new element; its own modification is
+        applied by `_make` only if it is the effective one (MLS 7.3.1)."""
+        return Mod(each=argument.each, final=argument.final or argument.element.final, span=argument.span,
+                   redeclare=(Redeclared(argument.element, lexical, scope, argument.in_body),))
+
     def merge(self, outer: Mod | None, inner: Mod | None, name: str) -> Mod:
         """Outer wins (Modelica §7.2.4); modifying a `final` element is EI002."""
         if outer is None or outer.empty and not outer.final:
             return inner if inner is not None else (outer or EMPTY)
         if inner is None or inner.empty and not inner.final:
             return outer
+        if outer.redeclare and inner.final:
+            self.error("EI002", f"`{name}` is final and cannot be redeclared (MLS 7.3)", outer.span,
+                       Note("declared final here", inner.span))
+            return inner
         if inner.final and outer.binding is not None:
             self.error("EI002", f"`{name}` is final and cannot be modified", outer.binding.expr.span
                        or outer.span, Note("declared final here", inner.span))
@@ -395,7 +434,8 @@ class Instantiator:
             children = {k: self._final_child(k, inner.children.get(k), v) for k, v in children.items()}
         binding = outer.binding if outer.binding is not None else inner.binding
         each = outer.each if outer.binding is not None else inner.each
-        return Mod(binding, children, each, inner.final or outer.final, outer.span or inner.span)
+        return Mod(binding, children, each, inner.final or outer.final, outer.span or inner.span,
+                   outer.redeclare + inner.redeclare)
 
     def _final_child(self, key: str, inner: Mod | None, merged: Mod) -> Mod:
         if inner is not None and merged.binding is not inner.binding:
@@ -456,6 +496,8 @@ class Instantiator:
                     continue
                 span = child.span or mod.span or ext.span
                 found = self.world.member(node.cls, key)
+                if found is not None and found.cls is not None and child.redeclare and not child.children:
+                    continue  # a class redeclaration (`_replaced_class`)
                 if found is not None and found.cls is not None:
                     raise StructuralError("EP014", f"modifying the class `{key}` in `extends {ext.base.dotted}` "
                                           "is not supported by mphlang (Modelica feature outside the .mph subset)",
@@ -582,7 +624,6 @@ class Instantiator:
               via: tuple[ast.Extends, ...], info: ClassInfo) -> Instance:
         """Instance of declaration `comp` inside `node`, with merged modifications and evaluated sizes."""
         path = f"{node.path}.{comp.name}" if node.path else comp.name
-        type_cls, base, type_mods, type_prefix, type_dims = self._declared_type(comp, owner)
         if comp.protected or any(e.protected for e in via):
             self._check_protected_modifier(node, comp)
         mods = [node.mod.children.get(comp.name)]
@@ -593,25 +634,39 @@ class Instantiator:
             mods.insert(0, Mod(binding=replace(whole, fields=whole.fields + ((len(whole.index), comp.name),)),
                                span=node.mod.span))
         mods += [self._extends_mod(node.path, ext, info).children.get(comp.name) for ext in via]
-        mods.append(self.mod_from_ast(comp.modification, node.path, owner, final=comp.final))
+        chain = [r for r in self.merge_all(mods, comp.name).redeclare if isinstance(r.element, ast.Component)]
+        chain.append(Redeclared(comp, owner, node.path))  # the effective declaration first
+        self._check_redeclarations(comp, chain)
+        decl, lexical = chain[0].element, chain[0].lexical
+        mods += self._declaration_mods(chain)
+        replaced = self._replaced_class(node, decl, lexical)
+        type_cls, base, type_mods, type_prefix, type_dims = self._declared_type(
+            decl, lexical, replaced[0] if replaced else None)
+        if replaced and replaced[1] is not None and type_mods:  # `redeclare model M = X(k = p)`: p is seen
+            redeclared = replaced[1]                               # where the redeclaration is written
+            type_mods = [self.mod_from_ast(redeclared.element.body.modification, redeclared.scope,
+                                           redeclared.lexical)] + type_mods[1:]
         mods += type_mods
         mod = self.merge_all(mods, comp.name)
-        prefix = _merge_prefix(comp.prefix, type_prefix)
+        prefix = comp.prefix
+        for replaced in chain[:-1]:  # the original's prefixes are kept (MLS 7.3.1)
+            prefix = _merge_prefix(replaced.element.prefix, prefix)
+        prefix = _merge_prefix(prefix, type_prefix)
         kind = type_cls.restriction if type_cls.restriction != "type" else base.restriction
-        check_nesting(self.nodes, node, comp, base)
+        check_nesting(self.nodes, node, decl, base)
         proto = Instance(
             path, base, kind, mod,
             variability=_stronger(node.variability, prefix.variability),
             causality=prefix.causality or (node.causality if node.in_connector or node.causality else None),
-            flow=prefix.flow or node.flow, decl=comp, owner=owner, parent=node.path,
+            flow=prefix.flow or node.flow, decl=decl, owner=lexical, parent=node.path,
             in_connector=node.in_connector or kind == "connector", enumeration=self._enumeration_of(type_cls),
         )
-        dim_exprs = tuple(comp.dims) + tuple(comp.type_dims) + type_dims
+        dim_exprs = tuple(decl.dims or comp.dims) + tuple(decl.type_dims) + type_dims
         if not dim_exprs:
             self.budget.spend((), comp)
             self.nodes[path] = proto
             return proto
-        dims = self._sizes(dim_exprs, node.path, owner, comp, mod)
+        dims = self._sizes(dim_exprs, node.path, lexical, decl, mod)
         self.budget.spend(dims, comp)
         array = replace(proto, dims=dims, children={}, elements={})
         self.nodes[path] = array
@@ -622,6 +677,103 @@ class Instantiator:
             self.nodes[element_path] = element
         return array
 
+    def _declaration_mods(self, chain: list[Redeclared]) -> list[Mod]:
+        """The modifications a declaration and the ones it replaced contribute, outermost first
+        (MLS 7.3.2): the effective declaration's own and its constraining clause's; of each replaced
+        one, its constraining clause's, or without one its own (it is the implicit constraint)."""
+        mods = []
+        for position, entry in enumerate(chain):
+            element = entry.element
+            if position == 0 or element.constraint is None:
+                mods.append(self.mod_from_ast(element.modification, entry.scope, entry.lexical,
+                                              final=element.final))
+            if element.constraint is not None:
+                mods.append(self.mod_from_ast(element.constraint.modification, entry.scope, entry.lexical))
+        return mods
+
+    def _check_redeclarations(self, comp: ast.Component, chain: list[Redeclared]) -> None:
+        """MLS 7.3: each declaration in the chain (effective first, original last) replaces a
+        replaceable, non-final, non-constant one, with the same visibility, and its type is a subtype
+        of that one's constraining type; the original conforms to its own constraining clause."""
+        if comp.constraint is not None:
+            self._check_subtype(comp, chain[-1].lexical, self._constraint_type(comp, chain[-1].lexical), comp.span)
+        for new, old in zip(chain, chain[1:]):
+            element, replaced = new.element, old.element
+            span, notes = element.span, (Note("declared here", replaced.span),)
+            if replaced.final:
+                raise StructuralError("EI002", f"`{comp.name}` is final and cannot be redeclared (MLS 7.3)", span,
+                                      notes)
+            if replaced.prefix.variability == "constant":
+                raise StructuralError("EI033", f"`{comp.name}` is a constant, which cannot be redeclared "
+                                      "(MLS 7.3)", span, notes)
+            if new.in_body and element.protected != replaced.protected:
+                raise StructuralError("EI033", f"`{comp.name}` is {'protected' if comp.protected else 'public'}: "
+                                      "its redeclaration must be too (MLS 7.3)", span, notes)
+            if not replaced.replaceable and not self._only_sizes(element, new.lexical, replaced, old.lexical):
+                again = " again" if replaced is not comp else ""
+                raise StructuralError("EI033", f"`{comp.name}` is not replaceable, so it cannot be redeclared"
+                                      f"{again} (declare it `replaceable`, MLS 7.3)", span, notes)
+            constraint = self._constraint_type(replaced, old.lexical)
+            self._check_subtype(element, new.lexical, constraint, span)
+            if element.constraint is not None:  # a new constraining type narrows the old one (MLS 7.3.2)
+                new_cls, new_base, new_dims = self._constraint_type(element, new.lexical)
+                problem = self._subtype_problem(new_cls, new_base, constraint[0], constraint[1])
+                if problem:
+                    raise StructuralError("EI034", f"the constraining type `{new_cls.full_name}` of `{comp.name}` "
+                                          f"is no subtype of the one it replaces, `{constraint[0].full_name}`: "
+                                          f"{problem} (MLS 7.3.2)", element.constraint.span)
+
+    def _only_sizes(self, new: ast.Component, new_lexical: ClassRef, old: ast.Component, old_lexical) -> bool:
+        """A redeclaration of a non-replaceable element that only gives sizes to its `:` dimensions
+        (MLS 7.3: `redeclare Real x[2, 3]` for `Real x[:, :]`)."""
+        if not any(isinstance(d, ast.Colon) for d in old.dims + old.type_dims):
+            return False
+        return self._declared_type(new, new_lexical)[0] is self._declared_type(old, old_lexical)[0]
+
+    def _constraint_type(self, comp: ast.Component, owner: ClassRef):
+        """(declared class, resolved base, dims of the type) a redeclaration of `comp` must conform to:
+        its `constrainedby` type, else its declared type (MLS 7.3.2)."""
+        if comp.constraint is None:
+            type_cls, base, _mods, _prefix, type_dims = self._declared_type(comp, owner)
+            return type_cls, base, type_dims
+        ref = comp.constraint.type_name
+        type_cls = self.world.resolve_class_ref(ref, owner, ref.span)
+        base, _mods, _prefix, type_dims = self.resolve_type(type_cls, ref.span)
+        return type_cls, base, type_dims
+
+    def _check_subtype(self, new: ast.Component, lexical: ClassRef, constraint, span: Span | None) -> None:
+        """EI034 unless the type of declaration `new` is a subtype of `constraint` (MLS 6.4: every
+        public element of the constraining type, of a compatible type, and the same dimensions)."""
+        new_cls, new_base, _mods, _prefix, new_dims = self._declared_type(new, lexical)
+        con_cls, con_base, con_dims = constraint
+        problem = self._subtype_problem(new_cls, new_base, con_cls, con_base)
+        if problem is None and len(new_dims) != len(con_dims):
+            problem = f"its type has {len(new_dims)} dimension(s), the constraining type {len(con_dims)}"
+        if problem:
+            raise StructuralError("EI034", f"the type of `{new.name}` is no subtype of its constraining type "
+                                  f"`{con_cls.full_name}`: {problem} (MLS 7.3.2)", span)
+
+    def _subtype_problem(self, new_cls: ClassRef, new: ClassRef, con_cls: ClassRef, con: ClassRef,
+                         depth: int = 0) -> str | None:
+        """Why class `new` is no subtype of `con` (names and predefined types of their components), or None."""
+        if self._enumeration_of(new_cls) != self._enumeration_of(con_cls):
+            return "their enumeration types differ"
+        if con.is_builtin or new.is_builtin:
+            return None if new.full_name == con.full_name else f"it is {_kind(new)}, not {_kind(con)}"
+        new_info, con_info = self.class_info(new), self.class_info(con)
+        for comp, owner, _via in con_info.components:
+            if comp.protected:
+                continue
+            if comp.name not in new_info.by_name:
+                return f"it has no component `{comp.name}`"
+            if depth < 8:
+                other, other_owner, _ = new_info.components[new_info.by_name[comp.name]]
+                a, b = self._declared_type(other, other_owner), self._declared_type(comp, owner)
+                inner = self._subtype_problem(a[0], a[1], b[0], b[1], depth + 1)
+                if inner:
+                    return f"its `{comp.name}`: {inner}"
+        return None
+
     def _check_protected_modifier(self, node: Instance, comp: ast.Component) -> None:
         """MLS §4.1: a protected element cannot be modified by the declaration of its enclosing component."""
         modification = node.decl.modification if node.decl is not None else None
@@ -630,17 +782,135 @@ class Instantiator:
                 self.error("EN006", f"`{node.path}.{comp.name}` is protected and cannot be modified here "
                            "(only in an extends clause; MLS §4.1)", argument.span)
 
-    def _declared_type(self, comp: ast.Component, owner: ClassRef):
-        """(declared class, resolved base, type modifications, prefix, dims) of a declaration (cached)."""
-        key = (id(comp), id(owner))
+    def _declared_type(self, comp: ast.Component, owner: ClassRef, type_cls: ClassRef | None = None):
+        """(declared class, resolved base, type modifications, prefix, dims) of a declaration (cached);
+        `type_cls`: the class its type name stands for when a redeclaration replaced it."""
+        key = (id(comp), id(owner), id(type_cls))
         if key not in self._types:
-            type_cls = self.world.resolve_class_ref(comp.type_name, owner, comp.type_name.span)
+            if type_cls is None:
+                type_cls = self.world.resolve_class_ref(comp.type_name, owner, comp.type_name.span)
             self._types[key] = (type_cls, *self.resolve_type(type_cls, comp.span))
             base, type_prefix = self._types[key][1], self._types[key][3]
             for problem in restrictions.declaration_problems(comp, owner, type_cls, base, type_prefix,
                                                              self.prefix_leaves):
                 self.error(problem.code, problem.message, problem.span, *problem.notes)
         return self._types[key]
+
+    # ------------------------------------------------------------ replaceable classes
+
+    def _replaced_class(self, node: Instance, comp: ast.Component, lexical: ClassRef):
+        """(class, its redeclaration or None) when the type of `comp` in `node` names a replaceable class
+        of `node`'s class that a redeclaration replaced (MLS 7.3: `C c(redeclare model Load = R)`,
+        or `redeclare model Load = R;` in a class extending C); None when nothing replaced it."""
+        ref = comp.type_name
+        if ref.is_global or node.cls.is_builtin:
+            return None
+        first = ref.parts[0].name
+        found = self.world.lookup_first(first, lexical)
+        if found is None or found.cls is None or found.cls.cdef is None \
+                or not any(c is found.cls.parent for c in self._hierarchy(node.cls)):
+            return None
+        current = self.world.member(node.cls, first)
+        current = current.cls if current is not None and current.cls is not None else found.cls
+        mods = [node.mod.children.get(first)] + [self._extends_mod_in(node.path, ext, owner).children.get(first)
+                                                 for ext, owner in self._extends_clauses(node.cls)]
+        chain = [r for r in self.merge_all(mods, first).redeclare if isinstance(r.element, ast.ClassDef)]
+        redeclared = chain[0] if chain else None
+        outside = node.mod.children.get(first)
+        if outside is not None and outside.redeclare and current.cdef.protected:
+            raise StructuralError("EN006", f"`{first}` is protected and cannot be redeclared here (only in an "
+                                  "extends clause; MLS §4.1)", outside.span)
+        cls = self._redeclared_class(redeclared) if redeclared else current
+        self._check_class_redeclaration(first, cls, current, found.cls, redeclared)
+        classes = [self._redeclared_class(r) for r in chain] + [current]
+        for new, old in zip(classes, classes[1:]):  # each redeclaration conforms to the one it replaces
+            self._check_class_subtype(new, old)
+        if cls is found.cls:
+            return None
+        for part in ref.parts[1:]:
+            member = self.world.member(cls, part.name)
+            if member is None or member.cls is None:
+                raise self.world.unknown(part.name, ref.span, cls)
+            cls = member.cls
+        return cls, (redeclared if len(ref.parts) == 1 else None)
+
+    def _check_class_redeclaration(self, name: str, cls: ClassRef, current: ClassRef, original: ClassRef,
+                                   redeclared: Redeclared | None) -> None:
+        """EI002/EI033 for a modifier redeclaring a final or non-replaceable class; EI034 unless `cls`
+        is a subtype of the constraining type of every definition it replaces (MLS 7.3.2)."""
+        if redeclared is not None and current.cdef.final:
+            raise StructuralError("EI002", f"`{name}` is final and cannot be redeclared (MLS 7.3)",
+                                  redeclared.element.span, (Note("declared final here", current.cdef.span),))
+        if redeclared is not None and not current.cdef.replaceable:
+            raise StructuralError("EI033", f"`{name}` is not replaceable, so it cannot be redeclared (declare it "
+                                  "`replaceable`, MLS 7.3)", redeclared.element.span,
+                                  (Note("declared here", current.cdef.span),))
+        for replaced in dict.fromkeys((current, original)):  # the one in use conforms to each one it replaces
+            if replaced.cdef.constraint is not None or replaced is not cls:
+                self._check_class_subtype(cls, replaced)
+
+    def _check_class_subtype(self, cls: ClassRef, replaced: ClassRef) -> None:
+        key = ("#subtype", id(cls), id(replaced))
+        if key in self._types:
+            return
+        self._types[key] = ()
+        constraint = replaced.cdef.constraint
+        if constraint is not None:
+            con_cls = self.world.resolve_class_ref(constraint.type_name, replaced.parent, constraint.type_name.span)
+        else:
+            con_cls = replaced
+        con_base, _mods, _prefix, con_dims = self.resolve_type(con_cls, replaced.cdef.span)
+        base, _mods, _prefix, dims = self.resolve_type(cls, cls.cdef.span if cls.cdef else None)
+        if isinstance(cls.cdef.body, ast.ShortClassBody):  # `type T = Real3[2]`: the dims of what it extends
+            dims = dims[len(cls.cdef.body.dims):]
+        problem = self._subtype_problem(cls, base, con_cls, con_base)
+        if problem is None and len(dims) != len(con_dims):
+            problem = f"it has {len(dims)} dimension(s), the constraining type {len(con_dims)}"
+        if problem:
+            raise StructuralError("EI034", f"`{cls.full_name}` is no subtype of the constraining type "
+                                  f"`{con_cls.full_name}` of `{replaced.name}`: {problem} (MLS 7.3.2)",
+                                  cls.cdef.span if cls.cdef else replaced.cdef.span)
+
+    def _redeclared_class(self, redeclared: Redeclared) -> ClassRef:
+        """The class a `redeclare model M = X` written in a modification defines (its names resolve
+        where it is written); one ClassRef per redeclaration."""
+        key = ("#redeclared", id(redeclared.element))
+        if key not in self._types:
+            lexical = redeclared.lexical
+            self._types[key] = ClassRef(redeclared.element, f"{lexical.full_name}.{redeclared.element.name}",
+                                        lexical)
+        return self._types[key]
+
+    def _hierarchy(self, cls: ClassRef) -> list[ClassRef]:
+        """`cls` and all its base classes (extends followed, short classes too; cached)."""
+        key = ("#hierarchy", id(cls))
+        if key not in self._types:
+            self._types[key] = self._bases_of(cls)
+        return self._types[key]
+
+    def _bases_of(self, cls: ClassRef) -> list[ClassRef]:
+        out, stack = [], [cls]
+        while stack and len(out) < 1000:
+            current = stack.pop()
+            if current.is_builtin or any(c is current for c in out):
+                continue
+            out.append(current)
+            base = self.world.short_base(current)
+            if base is not None:
+                stack.append(base)
+            stack.extend(reversed([self.world.resolve_base(e, current, quiet=True) or BUILTINS["Real"]
+                                   for e in current.elements() if isinstance(e, ast.Extends)]))
+        return out
+
+    def _extends_clauses(self, cls: ClassRef) -> list[tuple[ast.Extends, ClassRef]]:
+        """(extends clause, class holding it) through the hierarchy of `cls`, outermost first."""
+        return [(e, c) for c in self._hierarchy(cls) for e in c.elements() if isinstance(e, ast.Extends)]
+
+    def _extends_mod_in(self, path: str, ext: ast.Extends, owner: ClassRef) -> Mod:
+        key = (path, id(ext))
+        if key not in self._extends_mods:
+            self._extends_mods[key] = self.mod_from_ast(ext.modification, path, owner)
+        return self._extends_mods[key]
 
     def _literals(self, cls: ClassRef) -> np.ndarray | None:
         """The literals of enumeration type `cls` (through short classes) as an array, or None."""
@@ -686,11 +956,7 @@ class Instantiator:
         return leaves
 
     def _extends_mod(self, path: str, ext: ast.Extends, info: ClassInfo) -> Mod:
-        key = (path, id(ext))
-        if key not in self._extends_mods:
-            owner = info.extends_owner.get(id(ext), info.cls)
-            self._extends_mods[key] = self.mod_from_ast(ext.modification, path, owner)
-        return self._extends_mods[key]
+        return self._extends_mod_in(path, ext, info.extends_owner.get(id(ext), info.cls))
 
     def _sizes(self, dim_exprs, scope: str, owner: ClassRef, comp: ast.Component, mod: Mod) -> tuple[int, ...]:
         """Evaluated array sizes; a `:` takes its size from the binding (`parameter Real b[:] = {1, 2}`)."""
@@ -1043,6 +1309,15 @@ def _map_instances(fn, target):
             out[i] = r
         return out
     return fn(target)
+
+
+def _with_redeclarations(ext: ast.Extends, base: ClassInfo, redeclarations: dict) -> ast.Extends:
+    """`extends A; redeclare B a;` is `extends A(redeclare B a);` for the elements that A has (MLS 7.3)."""
+    own = [ast.Redeclaration(e, in_body=True, span=e.span) for name, e in redeclarations.items() if name in base.by_name]
+    if not own:
+        return ext
+    modification = ext.modification or ast.Modification(span=ext.span)
+    return replace(ext, modification=replace(modification, arguments=modification.arguments + tuple(own)))
 
 
 def _merge_prefix(outer: ast.TypePrefix, inner: ast.TypePrefix) -> ast.TypePrefix:

@@ -163,11 +163,31 @@ def _inherited_class_clashes(world: ClassWorld, cls: ClassRef, base: ClassRef) -
         if not isinstance(element, ast.ClassDef) or base.is_builtin:
             continue
         found = world.member(base, element.name)
-        if found is not None and found.cls is not None and found.cls.cdef not in (None, element):
+        if element.redeclare:
+            problems += _class_redeclaration_problems(element, found)
+        elif found is not None and found.cls is not None and found.cls.cdef not in (None, element):
             problems.append(_error("EI024", f"`{element.name}` is declared here and inherited from "
                                    f"`{base.full_name}` with a different definition (MLS §7.3)", element.span,
                                    Note("the inherited definition", found.cls.cdef.span)))
     return problems
+
+
+def _class_redeclaration_problems(element: ast.ClassDef, found) -> list[Diagnostic]:
+    """MLS 7.3: `redeclare model M = X;` in a class body replaces an inherited replaceable, non-final
+    class of the same visibility (the subtype rule is checked where the class is used)."""
+    if found is None or found.cls is None or found.cls.cdef is None:
+        return []  # not inherited from this base: `_collect` reports a redeclaration of nothing
+    original = found.cls.cdef
+    notes = (Note("the inherited definition", original.span),)
+    if original.final:
+        return [_error("EI002", f"`{element.name}` is final and cannot be redeclared (MLS 7.3)", element.span, *notes)]
+    if not original.replaceable:
+        return [_error("EI033", f"`{element.name}` is not replaceable, so it cannot be redeclared (declare it "
+                       "`replaceable`, MLS 7.3)", element.span, *notes)]
+    if original.protected != element.protected:
+        return [_error("EI033", f"`{element.name}` is {'protected' if original.protected else 'public'}: its "
+                       "redeclaration must be too (MLS 7.3)", element.span, *notes)]
+    return []
 
 
 def _special_base(world: ClassWorld, base: ClassRef) -> str:

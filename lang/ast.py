@@ -211,7 +211,33 @@ class ElementModification(Node):
     description: str = ""
 
 
-Argument = ElementModification
+@dataclass(frozen=True)
+class Constraint(Node):
+    """`constrainedby A(x = 2)` after a replaceable element (MLS 7.3.2): what a redeclaration must be a
+    subtype of; its modification applies to the original and to every redeclared element."""
+
+    type_name: "ComponentRef"
+    modification: Modification | None = None
+
+
+@dataclass(frozen=True)
+class Redeclaration(Node):
+    """`redeclare B a(y = 8)`, `replaceable Real x = 2` or `redeclare model M = X` inside a
+    modification (MLS 7.3): it replaces the element of that name."""
+
+    element: "Component | ClassDef"
+    each: bool = False
+    final: bool = False
+    in_body: bool = False
+    """Written as an element of a class body (`extends A; redeclare B a;`), not in a modification."""
+
+    @property
+    def name(self) -> tuple[str, ...]:
+        """The replaced element's name, as `ElementModification.name`."""
+        return (self.element.name,)
+
+
+Argument = Union[ElementModification, Redeclaration]
 
 
 @dataclass(frozen=True)
@@ -257,6 +283,12 @@ class Component(Node):
     """Declared `outer`: it is the `inner` component of that name of the nearest enclosing instance."""
     condition: Expr | None = None
     """`Resistor r if useR;`: present only when this parameter expression is true (MLS 4.4.5)."""
+    replaceable: bool = False
+    """Declared `replaceable`: a redeclaration may give it another type (MLS 7.3)."""
+    redeclare: bool = False
+    """Declared `redeclare` in a class body: it replaces the inherited element of its name."""
+    constraint: Constraint | None = None
+    """Its `constrainedby` clause."""
 
 
 @dataclass(frozen=True)
@@ -482,6 +514,12 @@ class ClassDef(Node):
     encapsulated: bool = False
     description: str = ""
     protected: bool = False
+    replaceable: bool = False
+    """Declared `replaceable`: a redeclaration may put another class in its place (MLS 7.3)."""
+    redeclare: bool = False
+    """Declared `redeclare`: it replaces the inherited class of its name."""
+    constraint: Constraint | None = None
+    """Its `constrainedby` clause."""
     unsupported: tuple = field(default=(), compare=False, repr=False)
     """`EP014` diagnostics of constructs outside the subset written in this class (not in its nested
     classes): reported when the class is used, so an unused class does not refuse its file."""

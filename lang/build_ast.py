@@ -22,7 +22,7 @@ from .source import Span
 MAX_INTEGER_DIGITS = 309
 """An integer literal with more digits than this is beyond any Real (Python would also refuse
 to convert one of over 4,300 digits)."""
-UNSUPPORTED_PREFIXES = {"REDECLARE", "REPLACEABLE", "STREAM", "EXPANDABLE", "OPERATOR"}
+UNSUPPORTED_PREFIXES = {"STREAM", "EXPANDABLE", "OPERATOR"}
 OUTSIDE = "is not supported by mphlang (Modelica feature outside the .mph subset)"
 
 
@@ -474,32 +474,48 @@ class AstBuilder:
         for token in _tokens(children, "INNER", "OUTER"):  # only components are inner or outer here
             self._unsupported(token, f"`{token.value}` on a class {OUTSIDE}")
         cls = _of_type(children, ast.ClassDef)
-        return replace(cls, final=True) if _tokens(children, "FINAL") else cls
+        return replace(cls, final=cls.final or bool(_tokens(children, "FINAL")),
+                       replaceable=bool(_tokens(children, "REPLACEABLE")),
+                       redeclare=bool(_tokens(children, "REDECLARE")),
+                       constraint=_of_type(children, ast.Constraint))
 
     def constraining_clause(self, span, children):
-        self._unsupported(children[0])
-        return None
+        return ast.Constraint(children[1], _of_type(children, ast.Modification), span=span)
 
     def element_redeclaration(self, span, children):
-        """`redeclare ...` in a modification: noted (EP014 when its class is used) and dropped."""
-        self._unsupported(children[0])
-        return None
+        """`redeclare [each] [final] element` in a modification."""
+        flags = {t.type for t in _tokens(children, "EACH", "FINAL")}
+        element = children[-1]
+        if isinstance(element, ast.Redeclaration):  # `redeclare replaceable ...`
+            element = element.element
+        return ast.Redeclaration(replace(element, redeclare=True), "EACH" in flags, "FINAL" in flags, span=span)
 
     def element_replaceable(self, span, children):
-        self._unsupported(children[0])
-        return None
+        element = replace(children[1], replaceable=True, constraint=_of_type(children, ast.Constraint))
+        return ast.Redeclaration(element, span=span)
 
     def replaceable_argument(self, span, children):
-        return None
+        """`[each] [final] replaceable element` in a modification redeclares it too (MLS 7.3)."""
+        flags = {t.type for t in _tokens(children, "EACH", "FINAL")}
+        found = children[-1]
+        return ast.Redeclaration(replace(found.element, redeclare=True), "EACH" in flags, "FINAL" in flags,
+                                 span=span)
 
     def redeclaration_argument(self, span, children):
-        return None
+        return children[0]
 
     def short_class_definition(self, span, children):
-        return None
+        partial = bool(_tokens(children, "PARTIAL"))
+        restriction, spec = children[-2], children[-1]
+        return ast.ClassDef(spec.name, restriction.text, spec.body, partial=partial, description=spec.description,
+                            span=span)
 
     def component_clause1(self, span, children):
-        return None
+        rest = [c for c in children if not isinstance(c, Token) and c is not None]
+        prefix, type_name, rest = _prefix_and_type(rest)
+        d = rest[-1]
+        return ast.Component(d.name, type_name, prefix, False, d.dims, (), d.modification, d.description.text,
+                             d.description.annotation, condition=d.condition, span=d.span)
 
     def import_alias(self, span, children):
         return ast.Import(children[1], "alias", children[0].value, _description(children).text, span=span)
@@ -527,16 +543,19 @@ class AstBuilder:
 
     def component_clause(self, span, children):
         final = bool(_tokens(children, "FINAL"))
-        rest = [c for c in children if not isinstance(c, Token) and c is not None]
+        rest = [c for c in children if not isinstance(c, (Token, ast.Constraint)) and c is not None]
         prefix, type_name, rest = _prefix_and_type(rest)
         decls = rest[-1]
         type_dims = _dims(rest[:-1])
         inner, outer = bool(_tokens(children, "INNER")), bool(_tokens(children, "OUTER"))
         if inner and outer:  # its own name means the outer one inside its declaration: not modelled
             self._unsupported(_tokens(children, "INNER")[0], f"`inner outer` {OUTSIDE}")
+        replaceable, redeclare = bool(_tokens(children, "REPLACEABLE")), bool(_tokens(children, "REDECLARE"))
+        constraint = _of_type(children, ast.Constraint)
         return Seq([ast.Component(d.name, type_name, prefix, final, d.dims, type_dims, d.modification,
                                   d.description.text, d.description.annotation, inner=inner, outer=outer,
-                                  condition=d.condition, span=d.span)
+                                  condition=d.condition, replaceable=replaceable, redeclare=redeclare,
+                                  constraint=constraint, span=d.span)
                     for d in decls.items], span)
 
     def type_prefix(self, span, children):

@@ -12,6 +12,8 @@ Precedence levels (MLS 3.6 table 3.1, loosest first) used to decide parentheses:
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from . import ast
 
 INDENT = "  "
@@ -164,9 +166,26 @@ def print_modification(mod: ast.Modification | None) -> str:
     return text
 
 
-def _argument(arg: ast.ElementModification) -> str:
+def _argument(arg: ast.Argument) -> str:
     prefix = ("each " if arg.each else "") + ("final " if arg.final else "")
+    if isinstance(arg, ast.Redeclaration):
+        element = arg.element
+        if isinstance(element, ast.ClassDef):
+            text = _class_lines(replace(element, redeclare=False), 0)[0].rstrip(";")
+        else:
+            text = _component(replace(element, redeclare=False)).rstrip(";")
+        return "redeclare " + prefix + text
     return prefix + ".".join(arg.name) + print_modification(arg.modification) + _description(arg.description)
+
+
+def _redeclaration_prefix(element) -> str:
+    return ("redeclare " if element.redeclare else "") + ("replaceable " if element.replaceable else "")
+
+
+def _constraint(element) -> str:
+    if element.constraint is None:
+        return ""
+    return f" constrainedby {print_ref(element.constraint.type_name)}{print_modification(element.constraint.modification)}"
 
 
 def _description(text: str, annotation: ast.Annotation | None = None) -> str:
@@ -191,12 +210,13 @@ def _type_prefix(prefix: ast.TypePrefix) -> str:
 
 
 def _component(comp: ast.Component) -> str:
-    return (("final " if comp.final else "") + ("inner " if comp.inner else "") + ("outer " if comp.outer else "")
+    return (_redeclaration_prefix(comp) + ("final " if comp.final else "") + ("inner " if comp.inner else "")
+            + ("outer " if comp.outer else "")
             + _type_prefix(comp.prefix) + print_ref(comp.type_name)
             + _dims(comp.type_dims) + " " + comp.name + _dims(comp.dims)
             + print_modification(comp.modification)
             + (f" if {print_expr(comp.condition)}" if comp.condition is not None else "")
-            + _description(comp.description, comp.annotation) + ";")
+            + _description(comp.description, comp.annotation) + _constraint(comp) + ";")
 
 
 def _extends(ext: ast.Extends) -> str:
@@ -315,14 +335,15 @@ def print_class(cls: ast.ClassDef, indent: int = 0) -> str:
 
 def _class_lines(cls: ast.ClassDef, indent: int) -> list[str]:
     pad = INDENT * indent
-    head = (("final " if cls.final else "") + ("encapsulated " if cls.encapsulated else "")
+    head = (_redeclaration_prefix(cls) + ("final " if cls.final else "") + ("encapsulated " if cls.encapsulated else "")
             + ("partial " if cls.partial else "") + f"{cls.restriction} {cls.name}")
     body = cls.body
     if isinstance(body, ast.ShortClassBody) and body.literals:
         return [f"{pad}{head} = enumeration({', '.join(body.literals)}){_description(cls.description, body.annotation)};"]
     if isinstance(body, ast.ShortClassBody):
         return [f"{pad}{head} = {_type_prefix(body.prefix)}{print_ref(body.base)}{_dims(body.dims)}"
-                f"{print_modification(body.modification)}{_description(cls.description, body.annotation)};"]
+                f"{print_modification(body.modification)}{_description(cls.description, body.annotation)}"
+                f"{_constraint(cls)};"]
     lines = [pad + head + _description(cls.description)]
     lines += _elements(body.elements, indent + 1)
     for section in body.equations:
@@ -333,7 +354,7 @@ def _class_lines(cls: ast.ClassDef, indent: int) -> list[str]:
         lines += _block(section.statements, indent + 1, _print_statement)
     if body.annotation is not None:
         lines.append(pad + INDENT + print_annotation(body.annotation) + ";")
-    return lines + [f"{pad}end {body.end_name or cls.name};"]
+    return lines + [f"{pad}end {body.end_name or cls.name}{_constraint(cls)};"]
 
 
 def _elements(elements, indent: int) -> list[str]:
