@@ -756,6 +756,8 @@ class Instantiator:
     def _subtype_problem(self, new_cls: ClassRef, new: ClassRef, con_cls: ClassRef, con: ClassRef,
                          depth: int = 0) -> str | None:
         """Why class `new` is no subtype of `con` (names and predefined types of their components), or None."""
+        if _unspecified_enumeration(con_cls) and self._enumeration_of(new_cls):
+            return None  # any enumeration replaces `enumeration(:)` (MLS 4.8.5.3)
         if self._enumeration_of(new_cls) != self._enumeration_of(con_cls):
             return "their enumeration types differ"
         if con.is_builtin or new.is_builtin:
@@ -812,6 +814,8 @@ class Instantiator:
             return None
         current = self.world.member(node.cls, first)
         current = current.cls if current is not None and current.cls is not None else found.cls
+        if current is not found.cls and not current.cdef.redeclare:
+            current = found.cls  # `model extends M` without `redeclare` replaces only the inherited name
         mods = [node.mod.children.get(first)] + [self._extends_mod_in(node.path, ext, owner).children.get(first)
                                                  for ext, owner in self._extends_clauses(node.cls)]
         chain = [r for r in self.merge_all(mods, first).redeclare if isinstance(r.element, ast.ClassDef)]
@@ -1309,6 +1313,10 @@ def _map_instances(fn, target):
             out[i] = r
         return out
     return fn(target)
+
+
+def _unspecified_enumeration(cls: ClassRef) -> bool:
+    return cls.cdef is not None and isinstance(cls.cdef.body, ast.ShortClassBody) and cls.cdef.body.unspecified
 
 
 def _with_redeclarations(ext: ast.Extends, base: ClassInfo, redeclarations: dict) -> ast.Extends:

@@ -236,6 +236,9 @@ class ClassWorld:
             return Found(literal=EnumLiteral(cls.full_name, literals.index(name) + 1, name))
         base = self.short_base(cls)
         if base is not None:
+            redeclared = _short_class_redeclaration(cls, name)
+            if redeclared is not None:  # `package P2 = P(redeclare model A = B)`: P2.A is B (MLS 7.3)
+                return Found(cls=ClassRef(redeclared, f"{cls.full_name}.{name}", cls.parent))
             return self.member(base, name) if not base.is_builtin else None
         element = self._declared(cls).get(name)
         if isinstance(element, ast.ClassDef):
@@ -257,7 +260,7 @@ class ClassWorld:
                     base_cls = self.resolve_base(element, cls, quiet=True)
                     found = self.member(base_cls, name) if base_cls is not None else None
                     if found is not None:
-                        return found
+                        return _through_extends(found, element, cls)
         finally:
             self._visiting.discard(id(cls))
         return None
@@ -434,6 +437,8 @@ class ClassWorld:
         from the enclosing class (MLS §5.6.1).
         """
         ref = element.base
+        if element.inherited:
+            return self._inherited_class(cls, ref, quiet)
         local = None if ref.is_global else self._declared(cls).get(ref.parts[0].name)
         if not isinstance(local, ast.ClassDef):
             return self.resolve_class_ref(ref, cls.parent or cls, element.base.span, quiet)
@@ -448,6 +453,21 @@ class ClassWorld:
         if not quiet:
             self.require_supported(found, ref.span)
         return found
+
+    def _inherited_class(self, cls: ClassRef, ref: ast.ComponentRef, quiet: bool) -> ClassRef | None:
+        """The base of class extends `cls` (`model extends M`): the class `M` that the class enclosing
+        `cls` inherits from one of its bases (MLS 7.3.1)."""
+        parent = cls.parent
+        for element in self._declared(parent)["#extends"] if parent is not None else ():
+            base = self.resolve_base(element, parent, quiet=True)
+            found = self.member(base, ref.parts[0].name) if base is not None else None
+            if found is not None and found.cls is not None:
+                return found.cls
+        if quiet:
+            return None
+        raise CompileError([Diagnostic("EI033", f"`{cls.cdef.restriction} extends {ref.dotted}`: no base class "
+                                       f"of `{parent.full_name if parent else cls.full_name}` has a class "
+                                       f"`{ref.dotted}` to extend (MLS 7.3.1)", ref.span)])
 
     def resolve_class_ref(self, ref: ast.ComponentRef, lexical: ClassRef | None,
                           span: Span | None = None, quiet: bool = False) -> ClassRef | None:
@@ -560,3 +580,26 @@ def closest(name: str, candidates: list[str], count: int = 3) -> list[str]:
             seen[candidate] = score
     ranked = sorted(seen.items(), key=lambda item: (-item[1], len(item[0]), item[0]))
     return [candidate for candidate, _ in ranked[:count]]
+
+
+def _through_extends(found: Found, element: ast.Extends, cls: ClassRef) -> Found:
+    """An inherited constant as `cls` sees it: `extends P(x = 1.4)` gives `x` that value, written (and
+    so evaluated) in `cls` (MLS 7.2: the extends modification applies to the inherited element)."""
+    if found.component is None or element.modification is None:
+        return found
+    for argument in element.modification.arguments:
+        if isinstance(argument, ast.ElementModification) and argument.name == (found.component.name,) \
+                and argument.modification is not None and argument.modification.binding is not None:
+            binding = ast.Modification(binding=argument.modification.binding, span=argument.span)
+            return replace(found, component=replace(found.component, modification=binding), owner=cls)
+    return found
+
+
+def _short_class_redeclaration(cls: ClassRef, name: str) -> ast.ClassDef | None:
+    """The class `name` redeclared in the modification of short class `cls`, if any."""
+    modification = cls.cdef.body.modification
+    for argument in modification.arguments if modification is not None else ():
+        if isinstance(argument, ast.Redeclaration) and isinstance(argument.element, ast.ClassDef) \
+                and argument.element.name == name:
+            return argument.element
+    return None

@@ -148,6 +148,9 @@ def _base_problems(world: ClassWorld, cls: ClassRef) -> list[Diagnostic]:
         if allowed is not None and base.restriction != "class" and base.restriction not in allowed:
             problems.append(_error("EI022", f"a {cls.cdef.restriction} cannot extend a {base.restriction} "
                                    f"(`{base.full_name}`; MLS §7.1.3)", element.span))
+        if base.cdef is not None and base.cdef.replaceable and not element.inherited:  # class extends: its own rule
+            problems.append(_error("EI033", f"`extends {element.base.dotted}`: a base class cannot be replaceable "
+                                   "(MLS 7.1.4: it would change with a redeclaration)", element.span))
         problems += _inherited_class_clashes(world, cls, base)
         special = _special_base(world, base)
         if special and (len(extends) > 1 or components):
@@ -163,7 +166,7 @@ def _inherited_class_clashes(world: ClassWorld, cls: ClassRef, base: ClassRef) -
         if not isinstance(element, ast.ClassDef) or base.is_builtin:
             continue
         found = world.member(base, element.name)
-        if element.redeclare:
+        if element.redeclare or element.extends_inherited:
             problems += _class_redeclaration_problems(element, found)
         elif found is not None and found.cls is not None and found.cls.cdef not in (None, element):
             problems.append(_error("EI024", f"`{element.name}` is declared here and inherited from "
@@ -184,7 +187,7 @@ def _class_redeclaration_problems(element: ast.ClassDef, found) -> list[Diagnost
     if not original.replaceable:
         return [_error("EI033", f"`{element.name}` is not replaceable, so it cannot be redeclared (declare it "
                        "`replaceable`, MLS 7.3)", element.span, *notes)]
-    if original.protected != element.protected:
+    if original.protected != element.protected and element.redeclare:
         return [_error("EI033", f"`{element.name}` is {'protected' if original.protected else 'public'}: its "
                        "redeclaration must be too (MLS 7.3)", element.span, *notes)]
     return []
@@ -317,6 +320,9 @@ def _designations(arguments, prefix: tuple[str, ...]):
     """(element path, argument) for each value an argument list gives, nested arguments included."""
     for argument in arguments:
         path = prefix + argument.name
+        if isinstance(argument, ast.Redeclaration):  # it gives the whole element
+            yield path, argument
+            continue
         inner = argument.modification
         if inner is None:
             continue

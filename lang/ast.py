@@ -299,6 +299,9 @@ class Extends(Node):
     modification: Modification | None = None
     annotation: Annotation | None = None
     protected: bool = False
+    inherited: bool = False
+    """The implicit clause of `model extends M ... end M`: its base is the `M` the enclosing class
+    inherits, not this class itself (MLS 7.3.1, class extends)."""
 
 
 @dataclass(frozen=True)
@@ -485,6 +488,8 @@ class ShortClassBody(Node):
     literals: tuple[str, ...] = ()
     """`type E = enumeration(a, b, c)`: the literals in order (the base is then `Integer`: literal
     k has the ordinal k, MLS 4.8.5)."""
+    unspecified: bool = False
+    """`type E = enumeration(:)`: a placeholder any enumeration may redeclare (MLS 4.8.5.3)."""
 
 
 @dataclass(frozen=True)
@@ -521,6 +526,12 @@ class ClassDef(Node):
     constraint: Constraint | None = None
     """Its `constrainedby` clause."""
     unsupported: tuple = field(default=(), compare=False, repr=False)
+
+    @property
+    def extends_inherited(self) -> bool:
+        """Whether this is a class extends, `model extends M ... end M` (its first element says so)."""
+        elements = self.body.elements if isinstance(self.body, LongClassBody) else ()
+        return bool(elements) and isinstance(elements[0], Extends) and elements[0].inherited
     """`EP014` diagnostics of constructs outside the subset written in this class (not in its nested
     classes): reported when the class is used, so an unused class does not refuse its file."""
 

@@ -393,6 +393,19 @@ class AstBuilder:
         body = replace(body, end_name=end_name.value, span=body.span or span)
         return _Spec(name.value, body, description.text, span)
 
+    def extends_class_specifier(self, span, children):
+        """`model extends M(mods) ... end M`: class M with an implicit first `extends` of the inherited M."""
+        name, body, end_name = children[0], children[-2], children[-1]
+        description = next((c.text for c in children[1:-2] if isinstance(c, _Text)), "")
+        if end_name.value != name.value:
+            self.sink.error("EP003", f"`end {end_name.value};` does not match the class name `{name.value}`"
+                            f" (write `end {name.value};`)", self._token_span(end_name))
+        base = ast.ComponentRef((ast.RefPart(name.value, span=self._token_span(name)),), span=self._token_span(name))
+        implicit = ast.Extends(base, _of_type(children[1:-2], ast.Modification), inherited=True,
+                               span=self._token_span(name))
+        body = replace(body, elements=(implicit,) + body.elements, end_name=end_name.value, span=body.span or span)
+        return _Spec(name.value, body, description, span)
+
     def short_class_specifier(self, span, children):
         name, rest = children[0], children[1:]
         prefix, base, rest = _prefix_and_type(rest)
@@ -403,11 +416,12 @@ class AstBuilder:
 
     def enum_class_specifier(self, span, children):
         literals = next((c for c in children[2:] if isinstance(c, tuple)), ())
-        if any(isinstance(c, Token) and c.type == "ENUM_UNSPECIFIED" for c in children):
-            self._unsupported(children[1], f"`enumeration(:)` {OUTSIDE}")
+        unspecified = any(isinstance(c, Token) and c.type == "ENUM_UNSPECIFIED" for c in children)
+        if unspecified:  # only a redeclared one can be used (MLS 4.8.5.3)
+            self._unsupported(children[1], f"`enumeration(:)` that is not redeclared {OUTSIDE[3:]}")
         description = _description(children)
         body = ast.ShortClassBody(ast.ComponentRef((ast.RefPart("Integer"),)), annotation=description.annotation,
-                                  literals=literals, span=span)
+                                  literals=literals, unspecified=unspecified, span=span)
         return _Spec(children[0].value, body, description.text, span)
 
     def enum_list(self, span, children):

@@ -338,14 +338,20 @@ def _class_lines(cls: ast.ClassDef, indent: int) -> list[str]:
     head = (_redeclaration_prefix(cls) + ("final " if cls.final else "") + ("encapsulated " if cls.encapsulated else "")
             + ("partial " if cls.partial else "") + f"{cls.restriction} {cls.name}")
     body = cls.body
+    if isinstance(body, ast.ShortClassBody) and body.unspecified:
+        return [f"{pad}{head} = enumeration(:){_description(cls.description, body.annotation)}{_constraint(cls)};"]
     if isinstance(body, ast.ShortClassBody) and body.literals:
         return [f"{pad}{head} = enumeration({', '.join(body.literals)}){_description(cls.description, body.annotation)};"]
     if isinstance(body, ast.ShortClassBody):
         return [f"{pad}{head} = {_type_prefix(body.prefix)}{print_ref(body.base)}{_dims(body.dims)}"
                 f"{print_modification(body.modification)}{_description(cls.description, body.annotation)}"
                 f"{_constraint(cls)};"]
+    elements = body.elements
+    if cls.extends_inherited:  # `model extends M(mods)`: the implicit clause is in the head
+        head = head.replace(f" {cls.name}", f" extends {cls.name}{print_modification(elements[0].modification)}", 1)
+        elements = elements[1:]
     lines = [pad + head + _description(cls.description)]
-    lines += _elements(body.elements, indent + 1)
+    lines += _elements(elements, indent + 1)
     for section in body.equations:
         lines.append(pad + ("initial equation" if section.initial else "equation"))
         lines += _block(section.equations, indent + 1, _print_equation)

@@ -9,7 +9,8 @@ import pytest
 from features_support import refused, simulate
 
 
-@pytest.mark.parametrize("model, tau", [("Discharge", 1.0), ("Faster", 0.5)])
+@pytest.mark.parametrize("model, tau", [("Discharge", 1.0), ("Faster", 0.5), ("Circuit", 2.0), ("Doubled", 1.0),
+                                        ("Packaged", 3.0)])
 def test_a_redeclared_component_changes_the_circuit(model, tau):
     result = simulate("Redeclare", model)
     t = np.asarray(result.t)
@@ -29,6 +30,27 @@ def test_a_redeclared_class_changes_every_component_of_it():
     for capacitor, tau in (("c1", 1.0), ("c2", 2.0), ("c3", 4.0)):
         np.testing.assert_allclose(result[f"{capacitor}.v"], np.exp(-t / tau), rtol=1e-5, atol=1e-7,
                                    err_msg=capacitor)
+
+
+def test_an_unspecified_enumeration_takes_the_redeclared_one():
+    result = simulate("Redeclare", "Selected")
+    assert result["k"][-1] == 2  # Speed.medium
+
+
+def test_a_class_extends_without_redeclare_leaves_the_inherited_uses_alone(tmp_path):
+    refused(tmp_path / "M.mph", "model M\n  model A\n    replaceable model B\n      Real x = 1;\n    end B;\n"
+            "    B b;\n  end A;\n  extends A;\n  model extends B\n    Real y = 2;\n  end B;\n  Real z = b.y;\n"
+            "end M;\n", 12, "EN001", "`b` has no component `y`")
+
+
+@pytest.mark.parametrize("text, line, fragment", [
+    ("model M\n  model A\n    model B\n      Real x = 1;\n    end B;\n  end A;\n  extends A;\n"
+     "  model extends B\n    Real y = 2;\n  end B;\n  B b;\nend M;\n", 8, "`B` is not replaceable"),
+    ("model M\n  replaceable model A\n    Real x = 2;\n  end A;\n  extends A;\nend M;\n", 5,
+     "a base class cannot be replaceable"),
+])
+def test_class_extends_and_base_classes_follow_the_replaceable_rules(tmp_path, text, line, fragment):
+    refused(tmp_path / "M.mph", text, line, "EI033", fragment)
 
 
 LIBRARY = """model M
