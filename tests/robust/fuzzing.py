@@ -191,6 +191,15 @@ HOSTILE_DECLARATIONS = (
     "record RR Real a; end RR; Real xr = RR(1) + 1;", "record RR Real a; end RR; RR rr = 3;",
     "record RR Real a; end RR; RR r1(a = time); RR r2 = r1; Real bad = sin(r2);",
     "record RR Real a; end RR; RR rs[2] = {RR(1)};",
+    "Real cc if time > 1;", "Real cc if {true};", "parameter Boolean bc = false; Real cc = 1 if bc; Real dc = cc;",
+    "model MA Real x = 1; end MA; model MB Real y; end MB; replaceable MA ma constrainedby MB;",
+    "model MA Real x = 1; end MA; model MH MA a; end MH; MH mh(redeclare Real a);",
+    "model MA Real x = 1; end MA; model MH replaceable MA a; end MH; MH mh(redeclare MH a);",
+    "model MA replaceable model B = MA; B b; end MA;", "replaceable model MR Real x; end MR; extends MR;",
+    "model MA replaceable Real x = 1; end MA; MA ma(redeclare model x = MA);",
+    "model MA replaceable model B Real x; end B; end MA; extends MA; model extends C end C;",
+    "model MA replaceable model B Real x; end B; end MA; extends MA; model extends B(y = 1) end B;",
+    "package PP replaceable model L = Real; end PP; package PQ = PP(redeclare model L = PQ); PQ.L lq;",
 )
 HOSTILE_EQUATIONS = (
     "x = 1/0;", "der(time) = 1;", "time = 1;", "connect(x, x);", "der(der(der(q))) = q;", "0 = 0;",
