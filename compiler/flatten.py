@@ -279,11 +279,13 @@ class Flattener:
             return
         marks = (len(self.equations), len(self.initial), len(self.errors), len(self.builder.errors))
         self._structural_use = False
+        lookups = self.builder.instance_lookups
         for section, owner in info.equations:
             scope = Scope(node.path, owner)
             for equation in section.equations:
                 self.guarded(lambda e=equation, s=scope, i=section.initial: self._equation(e, s, i))
-        clean = marks[2:] == (len(self.errors), len(self.builder.errors)) and not self._structural_use
+        clean = marks[2:] == (len(self.errors), len(self.builder.errors)) and not self._structural_use \
+            and lookups == self.builder.instance_lookups
         if node.path and clean and id(node.cls) not in self._templates and _plain_equations(info):
             self._templates[id(node.cls)] = _Template.build(
                 node.path, self.equations[marks[0]:], self.initial[marks[1]:])

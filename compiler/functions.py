@@ -135,11 +135,38 @@ def record_constructor(builder, cls: ClassRef, node: ast.Call, args: list, named
 def _called_class(builder, node: ast.Call, lexical: ClassRef | None) -> ClassRef:
     """The class a call names (a function or a record), EN002 when there is none."""
     cls = builder.world.resolve_class_ref(node.func, lexical, node.func.span, quiet=True)
+    if cls is None and len(node.func.parts) > 1 and not node.func.is_global:
+        cls = _through_component(builder, node.func, lexical)
     if cls is None:
         candidates = builder.world.candidates(None, lexical) + sorted(symbolic.BUILTIN_NAMES)
         suggestions = closest(node.func.dotted, candidates)
         notes = (Note(f"did you mean {' or '.join(f'`{s}`' for s in suggestions)}?"),) if suggestions else ()
         raise StructuralError("EN002", f"unknown function `{node.func.dotted}`", node.func.span, notes)
+    return cls
+
+
+def _through_component(builder, ref: ast.ComponentRef, lexical: ClassRef | None) -> ClassRef | None:
+    """`a.f(x)`, `a.B.C.f(x)`: a function named through a component, looked up in the component's
+    class (MLS 5.3.2: the component is a scalar, and every later part names a class)."""
+    found = builder.world.lookup_first(ref.parts[0].name, lexical)
+    if found is None or found.component is None:
+        return None
+    comp = found.component
+    if comp.dims or comp.type_dims or ref.parts[0].subscripts:
+        raise StructuralError("EN002", f"`{ref.dotted}`: a function is named through a scalar component only, "
+                              f"and `{comp.name}` is an array (MLS 5.3.2)", ref.span)
+    if comp.condition is not None:
+        raise StructuralError("EI032", f"`{comp.name}` is a conditional component: it cannot be used to look up "
+                              f"`{ref.dotted}` (MLS 4.4.5)", ref.span)
+    cls = builder.world.resolve_class_ref(comp.type_name, found.owner, comp.type_name.span, quiet=True)
+    if cls is None:
+        return None
+    cls = builder.resolve_type(cls, ref.span)[0]
+    for part in ref.parts[1:]:
+        member = builder.world.member(cls, part.name)
+        if member is None or member.cls is None or part.subscripts:
+            return None  # a component after the first part: not a function name (MLS 5.3.2)
+        cls = member.cls
     return cls
 
 

@@ -233,6 +233,9 @@ class Instantiator:
         self._evaluating: list[str] = []
         self._error_keys: set = set()
         self.failed: set[str] = set()
+        self.instance_lookups = 0
+        """Class names resolved through an instance's redeclarations (`Medium.cp`): equations that
+        read one are not reused as a template for other instances of their class."""
         self.absent: set[str] = set()
         """Paths of the conditional components whose condition is false (MLS 4.4.5): never instantiated."""
         self.evaluated: dict[str, str] = {}
@@ -805,30 +808,12 @@ class Instantiator:
         of `node`'s class that a redeclaration replaced (MLS 7.3: `C c(redeclare model Load = R)`,
         or `redeclare model Load = R;` in a class extending C); None when nothing replaced it."""
         ref = comp.type_name
-        if ref.is_global or node.cls.is_builtin:
+        if ref.is_global:
             return None
-        first = ref.parts[0].name
-        found = self.world.lookup_first(first, lexical)
-        if found is None or found.cls is None or found.cls.cdef is None \
-                or not any(c is found.cls.parent for c in self._hierarchy(node.cls)):
+        found = self.world.lookup_first(ref.parts[0].name, lexical)
+        if found is None or found.cls is None:
             return None
-        current = self.world.member(node.cls, first)
-        current = current.cls if current is not None and current.cls is not None else found.cls
-        if current is not found.cls and not current.cdef.redeclare:
-            current = found.cls  # `model extends M` without `redeclare` replaces only the inherited name
-        mods = [node.mod.children.get(first)] + [self._extends_mod_in(node.path, ext, owner).children.get(first)
-                                                 for ext, owner in self._extends_clauses(node.cls)]
-        chain = [r for r in self.merge_all(mods, first).redeclare if isinstance(r.element, ast.ClassDef)]
-        redeclared = chain[0] if chain else None
-        outside = node.mod.children.get(first)
-        if outside is not None and outside.redeclare and current.cdef.protected:
-            raise StructuralError("EN006", f"`{first}` is protected and cannot be redeclared here (only in an "
-                                  "extends clause; MLS §4.1)", outside.span)
-        cls = self._redeclared_class(redeclared) if redeclared else current
-        self._check_class_redeclaration(first, cls, current, found.cls, redeclared)
-        classes = [self._redeclared_class(r) for r in chain] + [current]
-        for new, old in zip(classes, classes[1:]):  # each redeclaration conforms to the one it replaces
-            self._check_class_subtype(new, old)
+        cls, redeclared = self._class_in_instance(node, ref.parts[0].name, found.cls)
         if cls is found.cls:
             return None
         for part in ref.parts[1:]:
@@ -837,6 +822,34 @@ class Instantiator:
                 raise self.world.unknown(part.name, ref.span, cls)
             cls = member.cls
         return cls, (redeclared if len(ref.parts) == 1 else None)
+
+    def _class_in_instance(self, node: Instance | None, name: str, found: ClassRef):
+        """(class, the redeclaration that put it there or None) that name `name`, found lexically as
+        class `found`, stands for inside instance `node`: `found` unless it is a class of `node`'s
+        class (or a base) that a modifier or a `redeclare` element of a subclass replaced (MLS 7.3)."""
+        if node is None or node.cls.is_builtin or found.cdef is None \
+                or not any(c is found.parent for c in self._hierarchy(node.cls)):
+            return found, None
+        current = self.world.member(node.cls, name)
+        current = current.cls if current is not None and current.cls is not None else found
+        if current.cdef.replaceable or found.cdef.replaceable or current is not found:
+            self.instance_lookups += 1  # what the name stands for may differ between instances
+        if current is not found and not current.cdef.redeclare:
+            current = found  # `model extends M` without `redeclare` replaces only the inherited name
+        mods = [node.mod.children.get(name)] + [self._extends_mod_in(node.path, ext, owner).children.get(name)
+                                                for ext, owner in self._extends_clauses(node.cls)]
+        chain = [r for r in self.merge_all(mods, name).redeclare if isinstance(r.element, ast.ClassDef)]
+        redeclared = chain[0] if chain else None
+        outside = node.mod.children.get(name)
+        if outside is not None and outside.redeclare and current.cdef.protected:
+            raise StructuralError("EN006", f"`{name}` is protected and cannot be redeclared here (only in an "
+                                  "extends clause; MLS §4.1)", outside.span)
+        cls = self._redeclared_class(redeclared) if redeclared else current
+        self._check_class_redeclaration(name, cls, current, found, redeclared)
+        classes = [self._redeclared_class(r) for r in chain] + [current]
+        for new, old in zip(classes, classes[1:]):  # each redeclaration conforms to the one it replaces
+            self._check_class_subtype(new, old)
+        return cls, redeclared
 
     def _check_class_redeclaration(self, name: str, cls: ClassRef, current: ClassRef, original: ClassRef,
                                    redeclared: Redeclared | None) -> None:
@@ -877,13 +890,34 @@ class Instantiator:
 
     def _redeclared_class(self, redeclared: Redeclared) -> ClassRef:
         """The class a `redeclare model M = X` written in a modification defines (its names resolve
-        where it is written); one ClassRef per redeclaration."""
-        key = ("#redeclared", id(redeclared.element))
+        where it is written); one ClassRef per redeclaration. A plain alias `package Medium = Medium`
+        is the class its name stands for in the instance where it is written (itself perhaps
+        redeclared there: the MSL's medium passed down a hierarchy)."""
+        key = ("#redeclared", id(redeclared.element), redeclared.scope)
         if key not in self._types:
-            lexical = redeclared.lexical
-            self._types[key] = ClassRef(redeclared.element, f"{lexical.full_name}.{redeclared.element.name}",
-                                        lexical)
+            element, lexical = redeclared.element, redeclared.lexical
+            alias = self._alias_in_instance(element, redeclared.scope, lexical)
+            self._types[key] = alias or ClassRef(element, f"{lexical.full_name}.{element.name}", lexical)
         return self._types[key]
+
+    def _alias_in_instance(self, element: ast.ClassDef, scope: str | None, lexical: ClassRef) -> ClassRef | None:
+        body = element.body
+        if not isinstance(body, ast.ShortClassBody) or body.modification is not None or body.dims \
+                or body.literals or body.unspecified or body.base.is_global or body.prefix != ast.TypePrefix():
+            return None
+        found = self.world.lookup_first(body.base.parts[0].name, lexical)
+        if found is None or found.cls is None:
+            return None
+        cls, _redeclared = self._class_in_instance(self.nodes.get(scope) if scope is not None else None,
+                                                   body.base.parts[0].name, found.cls)
+        if cls is found.cls:
+            return None
+        for part in body.base.parts[1:]:
+            member = self.world.member(cls, part.name)
+            if member is None or member.cls is None:
+                return None
+            cls = member.cls
+        return cls
 
     def _hierarchy(self, cls: ClassRef) -> list[ClassRef]:
         """`cls` and all its base classes (extends followed, short classes too; cached)."""
@@ -1027,6 +1061,10 @@ class Instantiator:
             extra = list(node.children) if node is not None else []
             extra += list(loop)
             raise self.world.unknown(first.name, ref.span, None, lexical, extra)
+        if found.cls is not None and node is not None:  # `Medium.cp` with Medium redeclared for this instance
+            cls, _redeclared = self._class_in_instance(node, first.name, found.cls)
+            if cls is not found.cls:
+                found = Found(cls=cls)
         return self._walk_class(found, ref, scope, index_value)
 
     def _walk(self, target, parts, ref: ast.ComponentRef, index_value, connect: bool = False):

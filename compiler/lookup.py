@@ -239,7 +239,8 @@ class ClassWorld:
             redeclared = _short_class_redeclaration(cls, name)
             if redeclared is not None:  # `package P2 = P(redeclare model A = B)`: P2.A is B (MLS 7.3)
                 return Found(cls=ClassRef(redeclared, f"{cls.full_name}.{name}", cls.parent))
-            return self.member(base, name) if not base.is_builtin else None
+            found = self.member(base, name) if not base.is_builtin else None
+            return _modified_constant(found, cls.cdef.body.modification, cls.parent) if found is not None else None
         element = self._declared(cls).get(name)
         if isinstance(element, ast.ClassDef):
             return Found(cls=self.nested(cls, element))
@@ -260,7 +261,7 @@ class ClassWorld:
                     base_cls = self.resolve_base(element, cls, quiet=True)
                     found = self.member(base_cls, name) if base_cls is not None else None
                     if found is not None:
-                        return _through_extends(found, element, cls)
+                        return _modified_constant(found, element.modification, cls)
         finally:
             self._visiting.discard(id(cls))
         return None
@@ -582,16 +583,17 @@ def closest(name: str, candidates: list[str], count: int = 3) -> list[str]:
     return [candidate for candidate, _ in ranked[:count]]
 
 
-def _through_extends(found: Found, element: ast.Extends, cls: ClassRef) -> Found:
-    """An inherited constant as `cls` sees it: `extends P(x = 1.4)` gives `x` that value, written (and
-    so evaluated) in `cls` (MLS 7.2: the extends modification applies to the inherited element)."""
-    if found.component is None or element.modification is None:
+def _modified_constant(found: Found, modification: ast.Modification | None, scope: ClassRef | None) -> Found:
+    """An inherited constant as a class sees it: `extends P(x = 1.4)` or `package Q = P(x = 1.4)` gives
+    `x` that value, written (and so evaluated) in `scope` (MLS 7.2: the modification of an extends
+    clause or a short class applies to the inherited element)."""
+    if found.component is None or modification is None:
         return found
-    for argument in element.modification.arguments:
+    for argument in modification.arguments:
         if isinstance(argument, ast.ElementModification) and argument.name == (found.component.name,) \
                 and argument.modification is not None and argument.modification.binding is not None:
             binding = ast.Modification(binding=argument.modification.binding, span=argument.span)
-            return replace(found, component=replace(found.component, modification=binding), owner=cls)
+            return replace(found, component=replace(found.component, modification=binding), owner=scope)
     return found
 
 

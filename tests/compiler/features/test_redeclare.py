@@ -32,6 +32,14 @@ def test_a_redeclared_class_changes_every_component_of_it():
                                    err_msg=capacitor)
 
 
+def test_a_medium_package_passed_down_an_instance_hierarchy():
+    result = simulate("Redeclare", "Heating")
+    t = np.asarray(result.t)
+    for plant, rho, cp in (("water", 1000, 4184), ("oil", 870, 1900)):
+        np.testing.assert_allclose(result[f"{plant}.tank.T"], 293.15 + 1000 * t / (rho * 1e-3 * cp), rtol=1e-9,
+                                   err_msg=plant)
+
+
 def test_an_unspecified_enumeration_takes_the_redeclared_one():
     result = simulate("Redeclare", "Selected")
     assert result["k"][-1] == 2  # Speed.medium
