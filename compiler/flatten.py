@@ -426,7 +426,7 @@ class Flattener:
         def call(node: ast.Call, args, named):
             if not node.func.is_global and node.func.dotted == "delay":
                 return self._delay(node, args)
-            return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept)
+            return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept, scope=scope.path)
 
         def structural(node):
             self._structural_use = True
@@ -534,7 +534,8 @@ class Flattener:
                                   "with several outputs", span)
         args = [self.convert(a, scope) for a in node.args]
         named = {n.name: self.convert(n.value, scope) for n in node.named_args}
-        return call_outputs(self.builder, node, args, named, scope.lexical, kept=self.kept, wanted=wanted)
+        return call_outputs(self.builder, node, args, named, scope.lexical, kept=self.kept, wanted=wanted,
+                            scope=scope.path)
 
     def _for(self, eq, scope: Scope, body_action) -> None:
         """Unroll a `for` (several indices nest, the first outermost)."""

@@ -90,20 +90,22 @@ def _inlinable(statement: ast.Statement) -> bool:
 
 
 def call_function(builder, node: ast.Call, args: list, named: dict, lexical: ClassRef | None,
-                  structural: bool = False, kept: FunctionTable | None = None):
-    """The value of user-function call `node` with converted positional `args`: its first output."""
-    return call_outputs(builder, node, args, named, lexical, structural, kept, wanted=1)[0]
+                  structural: bool = False, kept: FunctionTable | None = None, scope: str | None = None):
+    """The value of user-function call `node` with converted positional `args`: its first output.
+    `scope`: the instance the call is written in (its redeclared packages name other functions)."""
+    return call_outputs(builder, node, args, named, lexical, structural, kept, wanted=1, scope=scope)[0]
 
 
 def call_outputs(builder, node: ast.Call, args: list, named: dict, lexical: ClassRef | None,
-                 structural: bool = False, kept: FunctionTable | None = None, wanted: int = 1) -> list:
+                 structural: bool = False, kept: FunctionTable | None = None, wanted: int = 1,
+                 scope: str | None = None) -> list:
     """The values of the first `wanted` outputs of user-function call `node`."""
-    cls = _called_class(builder, node, lexical)
+    cls = _called_class(builder, node, lexical, scope)
     if cls.restriction in RECORD_KINDS:
         if wanted > 1:
             raise StructuralError("EF105", f"the record constructor `{cls.full_name}` has one output", node.span)
         return [record_constructor(builder, cls, node, args, named)]
-    info = _called_function(builder, node, lexical)
+    info = _called_function(builder, node, lexical, scope)
     if len(info.outputs) < wanted:
         raise StructuralError("EF105", f"`{info.cls.full_name}` has {len(info.outputs)} output(s), "
                               f"{wanted} are asked for", node.span)
@@ -132,9 +134,9 @@ def record_constructor(builder, cls: ClassRef, node: ast.Call, args: list, named
                        frozenset(c.name for c in components if c.prefix.variability == "constant"))
 
 
-def _called_class(builder, node: ast.Call, lexical: ClassRef | None) -> ClassRef:
+def _called_class(builder, node: ast.Call, lexical: ClassRef | None, scope: str | None = None) -> ClassRef:
     """The class a call names (a function or a record), EN002 when there is none."""
-    cls = builder.world.resolve_class_ref(node.func, lexical, node.func.span, quiet=True)
+    cls = builder.class_seen_from(node.func, scope, lexical)
     if cls is None and len(node.func.parts) > 1 and not node.func.is_global:
         cls = _through_component(builder, node.func, lexical)
     if cls is None:
@@ -170,8 +172,8 @@ def _through_component(builder, ref: ast.ComponentRef, lexical: ClassRef | None)
     return cls
 
 
-def _called_function(builder, node: ast.Call, lexical: ClassRef | None) -> FunctionInfo:
-    cls = _called_class(builder, node, lexical)
+def _called_function(builder, node: ast.Call, lexical: ClassRef | None, scope: str | None = None) -> FunctionInfo:
+    cls = _called_class(builder, node, lexical, scope)
     builder.world.require_supported(cls, node.func.span)
     if cls.restriction != "function":
         raise StructuralError("EN002", f"`{node.func.dotted}` is a {cls.restriction}, not a function", node.span)

@@ -851,6 +851,24 @@ class Instantiator:
             self._check_class_subtype(new, old)
         return cls, redeclared
 
+    def class_seen_from(self, ref: ast.ComponentRef, scope: str | None, lexical: ClassRef | None) -> ClassRef | None:
+        """The class `ref` names seen from class `lexical` in instance `scope` (its first name perhaps
+        redeclared for that instance: `Medium.density`); None when there is none."""
+        cls = self.world.resolve_class_ref(ref, lexical, ref.span, quiet=True)
+        node = self.nodes.get(scope) if scope is not None and not ref.is_global else None
+        found = self.world.lookup_first(ref.parts[0].name, lexical) if node is not None else None
+        if found is None or found.cls is None:
+            return cls
+        replaced, _redeclared = self._class_in_instance(node, ref.parts[0].name, found.cls)
+        if replaced is found.cls:
+            return cls
+        for part in ref.parts[1:]:
+            member = self.world.member(replaced, part.name)
+            if member is None or member.cls is None:
+                return None
+            replaced = member.cls
+        return replaced
+
     def _check_class_redeclaration(self, name: str, cls: ClassRef, current: ClassRef, original: ClassRef,
                                    redeclared: Redeclared | None) -> None:
         """EI002/EI033 for a modifier redeclaring a final or non-replaceable class; EI034 unless `cls`
@@ -1192,7 +1210,7 @@ class Instantiator:
     def _structural_call(self, scope, lexical, what):
         def call(node: ast.Call, args, named):
             from .functions import call_function  # functions build on this module
-            return call_function(self, node, args, named, lexical, structural=True)
+            return call_function(self, node, args, named, lexical, structural=True, scope=scope)
         return call
 
     def _index(self, expr: ast.Expr, scope, lexical, loop, end: int):

@@ -49,6 +49,10 @@ class ClassRef:
     """The enclosing class (lexical parent), None at the top."""
     folder: Path | None = field(default=None, compare=False)
     """The folder of a package stored as `folder/package.mph`: its other classes are files there."""
+    seen_from: "ClassRef | None" = field(default=None, compare=False)
+    """For a class inherited by another (`Water` extending `PartialMedium` inherits its functions):
+    the inheriting class, where its names are looked up before its own enclosing classes, so the
+    constants the inheriting class modified are the ones it reads (MLS 5.6.1, 7.2)."""
 
     @property
     def name(self) -> str:
@@ -240,7 +244,9 @@ class ClassWorld:
             if redeclared is not None:  # `package P2 = P(redeclare model A = B)`: P2.A is B (MLS 7.3)
                 return Found(cls=ClassRef(redeclared, f"{cls.full_name}.{name}", cls.parent))
             found = self.member(base, name) if not base.is_builtin else None
-            return _modified_constant(found, cls.cdef.body.modification, cls.parent) if found is not None else None
+            if found is None:
+                return None
+            return self._seen_from(_modified_constant(found, cls.cdef.body.modification, cls.parent), cls)
         element = self._declared(cls).get(name)
         if isinstance(element, ast.ClassDef):
             return Found(cls=self.nested(cls, element))
@@ -261,10 +267,21 @@ class ClassWorld:
                     base_cls = self.resolve_base(element, cls, quiet=True)
                     found = self.member(base_cls, name) if base_cls is not None else None
                     if found is not None:
-                        return _modified_constant(found, element.modification, cls)
+                        return self._seen_from(_modified_constant(found, element.modification, cls), cls)
         finally:
             self._visiting.discard(id(cls))
         return None
+
+    def _seen_from(self, found: Found, cls: ClassRef) -> Found:
+        """An inherited class as `cls` sees it (`ClassRef.seen_from`); one object per pair."""
+        if found.cls is None or found.cls.cdef is None:
+            return found
+        key = (id(cls), "^", id(found.cls))
+        if key not in self._members:
+            inherited = found.cls
+            self._members[key] = Found(cls=ClassRef(inherited.cdef, f"{cls.full_name}.{inherited.name}",
+                                                    inherited.parent, inherited.folder, seen_from=cls))
+        return self._members[key]
 
     def _declared(self, cls: ClassRef) -> dict:
         """Classes and components declared directly in `cls` by name (first wins), and its extends."""
@@ -309,6 +326,9 @@ class ClassWorld:
             if found is not None:
                 return found
             found = self._through_imports(scope, name)
+            if found is not None:
+                return found
+            found = self.member(scope.seen_from, name) if scope.seen_from is not None else None
             if found is not None:
                 return found
             if scope.cdef is not None and scope.cdef.encapsulated:

@@ -38,6 +38,7 @@ def test_a_medium_package_passed_down_an_instance_hierarchy():
     for plant, rho, cp in (("water", 1000, 4184), ("oil", 870, 1900)):
         np.testing.assert_allclose(result[f"{plant}.tank.T"], 293.15 + 1000 * t / (rho * 1e-3 * cp), rtol=1e-9,
                                    err_msg=plant)
+        np.testing.assert_allclose(result[f"{plant}.tank.C"], rho * 1e-3 * cp, rtol=1e-12, err_msg=plant)
 
 
 def test_an_unspecified_enumeration_takes_the_redeclared_one():
