@@ -325,8 +325,13 @@ def _start_function(ir: solveir.SolveIR, printer: Printer) -> str:
     """y0(p): start values of y (derivative unknowns and variables without start: 0)."""
     lines, values = _body([u.start for u in ir.unknowns], printer)
     items = ", ".join(values)
-    return "\n".join(["def start_values(p):", "    t = 0.0; y = yp = u = None; p = p.tolist()", *lines,
-                      f"    return np.array([{items}], dtype=float)"])
+    return "\n".join(["def _start_values(p):", "    t = 0.0; y = yp = u = None; p = p.tolist()", *lines,
+                      f"    return np.array([{items}], dtype=float)", "", "",
+                      "def start_values(p):",
+                      "    try:",
+                      "        return _start_values(p)",
+                      "    except (ArithmeticError, ValueError):  # 1/p with p = 0: no start values, not a crash",
+                      f"        return np.full({len(ir.unknowns)}, nan)"])
 
 
 def _refine_function(ir: solveir.SolveIR, printer: Printer) -> str:

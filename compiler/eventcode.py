@@ -110,9 +110,10 @@ def _time_event_function(time_events, printer) -> str:
         else:
             interval = printer.print(event.interval)
             lines += [f"    start, step = {instant}, {interval}",
-                      "    if not step > 0:  # a parameter set to 0 or less (a literal is refused by the compiler)",
+                      "    if not margin < step < inf:  # a parameter set to 0 or less, below the time resolution, or inf",
                       f"        raise ValueError('error[ER014]: the interval of ' + {event.description!r} + ' is ' "
-                      f"+ format(step, 'g') + '; it must be positive' + {where!r})",
+                      f"+ format(step, 'g') + '; it must be finite and above the time resolution ' "
+                      f"+ format(margin, 'g') + {where!r})",
                       "    at = start if t < start - margin else start + (math.floor((t - start) / step + 1e-9) + 1) * step"]
         lines.append(f"    if t + margin < at < best:\n        best, label = at, {text!r}")
     lines.append("    return (best, label) if labelled else best")

@@ -45,7 +45,10 @@ def _sign(x):
 
 
 def _sample(t, start, interval):
-    k = round((t - start) / interval)
+    q = (t - start) / interval
+    if not -1e15 < q < 1e15:  # so many intervals away that no instant can be told apart
+        return False
+    k = round(q)
     return k >= 0 and abs(t - (start + k * interval)) <= 1e-9 * max(abs(interval), 1e-300)
 
 

@@ -62,10 +62,12 @@ def test_a_when_clause_that_cannot_be_evaluated_fails_the_run_at_its_line(solver
     np.testing.assert_allclose(x, t, atol=1e-9)
 
 
-def test_a_sample_interval_set_to_zero_fails_before_the_run_at_the_sample():
+@pytest.mark.parametrize("interval, shown", [(0.0, "0"), (1e-300, "1e-300"), (float("inf"), "inf")])
+def test_a_sample_interval_that_cannot_be_scheduled_fails_before_the_run_at_the_sample(interval, shown):
     model = fixture("SampleEvery.mph")
     assert model.simulate().status == "success"
-    result = model.simulate(params={"Ts": 0.0})
+    result = model.simulate(params={"Ts": interval})
     assert result.status == "failed" and result.t_reached == 0.0
-    assert result.message.startswith("error[ER014]: the interval of sample(0, Ts) is 0; it must be positive")
+    assert result.message.startswith(f"error[ER014]: the interval of sample(0, Ts) is {shown}; it must be finite "
+                                     "and above the time resolution 1e-12")
     assert "SampleEvery.mph:9:3" in result.message

@@ -379,3 +379,18 @@ def test_state_events_before_time_zero(tmp_path):
     assert result.status == "success", result.message
     first = -1 + math.sqrt(2 / 9.81)  # h = 1 - g (t + 1)^2 / 2 reaches 0
     assert result.events[0][0] == pytest.approx(first, abs=1e-6)
+
+
+# ---------------------------------------------------------------- finds of the seed-22 fuzz run
+
+
+@pytest.mark.parametrize("kappa", ["0", "-0"])
+def test_a_start_value_dividing_by_a_zero_parameter_is_no_crash(tmp_path, kappa):
+    """`start = p^(1/kappa)` with kappa = -0 raised ZeroDivisionError while the system was built."""
+    path = write(tmp_path, f"model M\n  parameter Real kappa = {kappa};\n  parameter Real p = 2;\n"
+                           "  Real x(start = p^(1/kappa));\nequation\n  der(x) = -x;\n"
+                           "  annotation(experiment(StopTime = 1));\nend M;\n")
+    result = mphlang.load(path).simulate()
+    assert result.status in ("success", "failed") and result.message is not None
+    if result.status == "success":  # the start value is a guess: x starts at its default 0
+        np.testing.assert_allclose(result["x"], 0.0, atol=1e-12)
