@@ -19,6 +19,13 @@ Per set:
 - constants and parameters give no equation (their values are known; MLS §9.2);
   a causal, constant or parameter variable connected to one that is not is EF022
   (MLS §9.3).
+- stream variables (MLS 15.2) give no equality: each component sets its own
+  outflow value. `inStream(h_i)` of an inside connector is the mix of what the
+  other members bring: (sum over other inside j of w_j h_j + sum over outside k
+  of v_k inStream(h_k)) / (sum of the weights), w_j = max(-m_j, 0) and v_k =
+  max(m_k, 0) smoothed (m the connector's flow); the stream variable of an
+  outside connector is that mix too (it is what the enclosing component puts
+  out). With two members the mix is the other member's value, exactly.
 Flow variables of connectors that are not connected as inside connectors get
 `= 0` (origin UNCONNECTED_FLOW); that includes the model's own connectors.
 """
@@ -61,6 +68,9 @@ class ConnectionResult:
     """Inside inputs that no connection feeds (flatten checks them against bindings and equations)."""
     asserts: list[FlatAssert] = field(default_factory=list)
     """Connected constants and parameters must be equal (MLS §9.2): checked like `assert`s."""
+    in_stream: dict = field(default_factory=dict)
+    """Stream variable path -> `inStream` of it where it is an inside connector's (MLS 15.2); a
+    variable not there is alone in its set: its `inStream` is itself."""
 
 
 class _UnionFind:
@@ -88,13 +98,15 @@ class _UnionFind:
         return True
 
 
-def resolve_connections(records: list[ConnectRecord], connectors: list[tuple[Instance, str]]) -> ConnectionResult:
+def resolve_connections(records: list[ConnectRecord], connectors: list[tuple[Instance, str]],
+                        flow_of=None) -> ConnectionResult:
     """Equations of all connection sets, plus `= 0` for flows of unconnected connectors.
 
     `connectors` are the interface of every component, in declaration order:
     its connector instances and its plain `input` variables (the ones a parent
     could connect), each with the path of the component where such a connect
-    would be written (the origin of its `= 0` equations).
+    would be written (the origin of its `= 0` equations). `flow_of(leaf)` is the flow variable
+    of the connector holding stream variable `leaf`.
     """
     result = ConnectionResult([], [], [])
     sets = _UnionFind()
@@ -115,6 +127,9 @@ def resolve_connections(records: list[ConnectRecord], connectors: list[tuple[Ins
         leaves = [members[k] for k in keys]
         if leaves[0].flow:
             result.equations.append(_flow_sum(keys, members, first_record[keys[0]]))
+            continue
+        if leaves[0].stream:
+            _stream_set(keys, members, first_record[keys[0]], flow_of, result)
             continue
         if leaves[0].variability in ("constant", "parameter"):
             result.asserts += _equal_values(keys, members, first_record)  # known values: checked, not solved
@@ -155,7 +170,8 @@ def _pair_leaves(record: ConnectRecord, errors: list[Diagnostic]) -> list[tuple[
     leaves_b = {_relative(leaf.path, record.b.path): leaf for leaf in record.b.leaves()}
     mismatch = sorted(set(leaves_a) ^ set(leaves_b))
     if not mismatch:
-        mismatch = [n for n in leaves_a if leaves_a[n].flow != leaves_b[n].flow]
+        mismatch = [n for n in leaves_a if (leaves_a[n].flow, leaves_a[n].stream) != (leaves_b[n].flow,
+                                                                                     leaves_b[n].stream)]
     if not mismatch:
         kinds = [n for n in leaves_a if _connect_kind(leaves_a[n]) != _connect_kind(leaves_b[n])]
         if kinds:
@@ -214,6 +230,49 @@ def _flow_sum(keys: list, members: dict, record: ConnectRecord) -> FlatEquation:
     origin = Origin(OriginKind.FLOW_SUM, record.component, detail)
     text = "".join(("+ " if inside else "- ") + path + " " for path, inside in keys).removeprefix("+ ")
     return FlatEquation(se.Add(*terms), origin, record.span, text + "= 0")
+
+
+STREAM_EPSILON = 1e-10
+"""Regularisation of the mixing weights, in flow units (MLS 15.2 leaves it to the tool): a set whose
+flows are all zero mixes its members' values evenly instead of dividing 0 by 0."""
+
+
+def in_stream_symbol(path: str):
+    """The symbol standing for `inStream(path)` (a variable of the flat model, defined by `resolve_connections`)."""
+    return symbolic.var(f"inStream({path})")
+
+
+def _positive_max(x):
+    """max(x, 0), smoothed over STREAM_EPSILON: no event when a flow reverses."""
+    return (x + se.sqrt(x**2 + STREAM_EPSILON**2)) / 2
+
+
+def _stream_set(keys: list, members: dict, record: ConnectRecord, flow_of, result: ConnectionResult) -> None:
+    """`inStream` of each inside member and the value of each outside member of a stream set (MLS 15.2)."""
+    def supply(key):  # (weight, value) a member brings into the set
+        path, inside = key
+        flow = symbolic.var(flow_of(members[key]).path)
+        if inside:
+            return _positive_max(-flow), symbolic.var(path)
+        return _positive_max(flow), in_stream_symbol(path)
+
+    supplies = {key: supply(key) for key in keys}
+
+    def mix(excluded):
+        terms = [supplies[k] for k in keys if k != excluded]
+        if len(terms) == 1:
+            return terms[0][1]
+        return se.Add(*[w * v for w, v in terms]) / se.Add(*[w for w, _ in terms])
+
+    for key in keys:
+        path, inside = key
+        if inside:
+            result.in_stream[path] = mix(key)
+        else:
+            symbol, value = symbolic.var(path), mix(key)
+            origin = Origin(OriginKind.CONNECTION, record.component, f"stream {path} of {record.text}")
+            result.equations.append(FlatEquation(symbol - value, origin, record.span, f"{symbol} = {value}",
+                                                 lhs=symbol, rhs=value))
 
 
 def _equal_values(keys: list, members: dict, first_record: dict) -> list[FlatAssert]:

@@ -93,7 +93,7 @@ from ..lang.diagnostics import CompileError, Diagnostic, Note, printable
 from ..lang.source import Span
 from . import arrays, astutil, experiment, records, restrictions, symbolic
 from . import symengine_api as api
-from .connections import ConnectRecord, resolve_connections
+from .connections import ConnectRecord, in_stream_symbol, resolve_connections
 from .flat import (
     FlatAssert, FlatDelay, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Sources, Variability,
 )
@@ -168,6 +168,8 @@ class Flattener:
         self.kept = FunctionTable()
         """User functions kept as code and their call signatures."""
         self.delays: list[FlatDelay] = []
+        self.in_streams: dict[str, tuple[Instance, Span | None]] = {}
+        """Stream variables whose `inStream` an equation reads -> (variable, the first use)."""
         self.connects: list[ConnectRecord] = []
         self.interfaces: list[tuple[Instance, str]] = []
         """(connector or input, path of the component where a connect to it would be written)."""
@@ -183,9 +185,10 @@ class Flattener:
         """The flat model, or a CompileError with every problem found."""
         root = self.tree.root
         self._instance(root)
-        result = resolve_connections(self.connects, self.interfaces)
+        result = resolve_connections(self.connects, self.interfaces, self._stream_flow)
         self.errors += result.errors
         self.equations += result.equations
+        self._define_in_streams(result)
         self.asserts += result.asserts
         self._check_inputs(result.unsourced_inputs)
         self._check_binding_variability()
@@ -426,6 +429,8 @@ class Flattener:
         def call(node: ast.Call, args, named):
             if not node.func.is_global and node.func.dotted == "delay":
                 return self._delay(node, args)
+            if not node.func.is_global and node.func.dotted in ("inStream", "actualStream"):
+                return self._stream_operator(node, args)
             return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept, scope=scope.path)
 
         def structural(node):
@@ -475,6 +480,54 @@ class Flattener:
         self._structural_use = True  # each instance has delays of its own: no equation template
         # `time` as an argument: the value varies with time, though no unknown of now enters it
         return symbolic.function("delay")(se.Integer(len(self.delays) - 1), delay, symbolic.TIME)
+
+    def _stream_operator(self, node: ast.Call, args: list):
+        """`inStream(c.h)`: a variable defined by c's connection set; `actualStream(c.h)` = if the flow
+        into the component is positive, `inStream(c.h)`, else c.h (MLS 15.2, 15.3)."""
+        name = node.func.dotted
+        leaf = self.tree.nodes.get(args[0].name) if len(args) == 1 and symbolic.api.is_symbol(args[0]) else None
+        if leaf is None or not leaf.stream:
+            raise StructuralError("EF105", f"`{name}` takes a stream variable of a connector, `{name}(c.h)` "
+                                  "(MLS 15.2)", node.span)
+        self.in_streams.setdefault(leaf.path, (leaf, node.span))
+        self._structural_use = True  # the symbol names its variable: no equation template to rename
+        value = in_stream_symbol(leaf.path)
+        if name == "inStream":
+            return value
+        flow = symbolic.var(self._stream_flow(leaf).path)
+        return se.Piecewise((value, symbolic._no_event(se.Lt(0, flow))), (args[0], True))
+
+    def _stream_flow(self, leaf: Instance) -> Instance:
+        """The flow variable of the connector holding stream variable `leaf` (MLS 15.1: exactly one)."""
+        connector = leaf
+        while connector.parent is not None and self.tree.nodes[connector.parent].in_connector:
+            connector = self.tree.nodes[connector.parent]
+        flows = [f for f in connector.leaves() if f.flow]
+        if len(flows) != 1:
+            raise CompileError([Diagnostic("EI021", f"`{connector.path}` has stream variables and {len(flows)} "
+                                           "flow variables; a stream connector has exactly one scalar flow "
+                                           "variable (MLS 15.1)", connector.span)])
+        return flows[0]
+
+    def _define_in_streams(self, result) -> None:
+        """A variable `inStream(p)` and its equation for every one an equation reads, and for those
+        their definitions read in turn (an outside connector's comes from the level above)."""
+        pending = list(self.in_streams) + [p for eq in result.equations for p in _in_stream_paths(eq.residual)]
+        defined: set[str] = set()
+        while pending:
+            path = pending.pop()
+            if path in defined:
+                continue
+            defined.add(path)
+            leaf = self.tree.nodes[path]
+            value = result.in_stream.get(path, symbolic.var(path))  # alone in its set: itself
+            symbol = in_stream_symbol(path)
+            component = _component_of(leaf, self.tree)
+            self.variables[symbol.name] = FlatVariable(name=symbol.name, description=f"inStream({path})",
+                                                       component=component, span=leaf.span)
+            self.equations.append(FlatEquation(symbol - value, Origin(OriginKind.CONNECTION, component, str(symbol)),
+                                               leaf.span, f"{symbol} = {value}", lhs=symbol, rhs=value))
+            pending += _in_stream_paths(value)
 
     def _is_constant(self, symbol) -> bool:
         node = self.tree.nodes.get(symbol.name)
@@ -1100,3 +1153,8 @@ def _value_problem(value, type_name: str) -> str | None:
         return f"is a Boolean expression, not a {type_name}"
     return None
 
+
+def _in_stream_paths(expr) -> list[str]:
+    """The paths p of the `inStream(p)` variables in `expr`."""
+    symbols = expr.free_symbols if isinstance(expr, se.Basic) else ()
+    return [s.name[len("inStream("):-1] for s in symbols if s.name.startswith("inStream(")]

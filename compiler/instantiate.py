@@ -103,6 +103,8 @@ class Instance:
     """None, `parameter`, `constant` or `discrete` (inherited from enclosing components)."""
     causality: str | None = None
     flow: bool = False
+    stream: bool = False
+    """A stream variable (or a record of them) of a connector (MLS 15.1)."""
     decl: ast.Component | None = None
     owner: ClassRef | None = None
     """The class whose body declares this component (lexical scope of its declaration)."""
@@ -661,7 +663,7 @@ class Instantiator:
             path, base, kind, mod,
             variability=_stronger(node.variability, prefix.variability),
             causality=prefix.causality or (node.causality if node.in_connector or node.causality else None),
-            flow=prefix.flow or node.flow, decl=decl, owner=lexical, parent=node.path,
+            flow=prefix.flow or node.flow, stream=prefix.stream or node.stream, decl=decl, owner=lexical, parent=node.path,
             in_connector=node.in_connector or kind == "connector", enumeration=self._enumeration_of(type_cls),
         )
         dim_exprs = tuple(decl.dims or comp.dims) + tuple(decl.type_dims) + type_dims
@@ -1389,6 +1391,7 @@ def _merge_prefix(outer: ast.TypePrefix, inner: ast.TypePrefix) -> ast.TypePrefi
         flow=outer.flow or inner.flow,
         variability=_stronger(outer.variability, inner.variability),
         causality=outer.causality or inner.causality,
+        stream=outer.stream or inner.stream,
     )
 
 

@@ -255,6 +255,8 @@ def declaration_problems(comp: ast.Component, owner: ClassRef, declared: ClassRe
     kind = declared.restriction if declared.restriction != "type" else base.restriction
     prefix = _merged(comp.prefix, type_prefix)
     problems += _prefix_kind_problems(comp, prefix, kind, base)
+    if comp.prefix.stream:
+        problems += _stream_problems(comp, owner, kind, base, leaves)
     if not base.is_builtin and kind in ("record", "connector", "class"):
         problems += _prefix_conflicts(comp, prefix, leaves(base))
     if owner.restriction == "block" and kind == "connector" and not comp.protected and not prefix.causality:
@@ -266,13 +268,25 @@ def declaration_problems(comp: ast.Component, owner: ClassRef, declared: ClassRe
     return problems
 
 
+def _stream_problems(comp: ast.Component, owner: ClassRef, kind: str, base: ClassRef, leaves) -> list[Diagnostic]:
+    """MLS 15.1: `stream` is declared in a connector, on a Real or a record of Reals."""
+    if owner.restriction != "connector":
+        return [_error("EI026", f"`stream` applies only in a connector (MLS 15.1); `{comp.name}` is declared in "
+                       f"the {owner.restriction} `{owner.name}`", comp.span)]
+    if base.is_builtin and base.name != "Real" or not base.is_builtin and kind not in ("record", "type"):
+        what = base.name if base.is_builtin else f"a {kind}"
+        return [_error("EI026", f"a stream variable is a Real or a record of Reals (MLS 15.1); `{comp.name}` is "
+                       f"{what}", comp.span)]
+    return []
+
+
 def _is_partial(cls: ClassRef) -> bool:
     return cls.cdef is not None and cls.cdef.partial
 
 
 def _merged(outer: ast.TypePrefix, inner: ast.TypePrefix) -> ast.TypePrefix:
     return ast.TypePrefix(outer.flow or inner.flow, outer.variability or inner.variability,
-                          outer.causality or inner.causality)
+                          outer.causality or inner.causality, outer.stream or inner.stream)
 
 
 def _prefix_kind_problems(comp: ast.Component, prefix: ast.TypePrefix, kind: str, base: ClassRef):
@@ -354,12 +368,18 @@ def _balance(node, tree) -> Diagnostic | None:
     cls = node.cls
     if cls.cdef is None or cls.cdef.partial or node.flow or _overdetermined(node):
         return None
-    flows = potentials = 0
+    flows = potentials = streams = 0
     for leaf in node.leaves():
         if leaf.flow:
             flows += 1
+        elif leaf.stream:
+            streams += 1  # neither: the component gives its outflow value (MLS 15.1)
         elif leaf.causality is None and leaf.variability not in ("parameter", "constant"):
             potentials += 1
+    if streams and flows != 1:
+        return _error("EI021", f"the connector `{cls.full_name}` has stream variables and {flows} flow variables; "
+                      "a stream connector has exactly one scalar flow variable (MLS 15.1)", cls.cdef.span,
+                      Note(f"used by `{node.path}`", node.span))
     if flows == 0 or flows == potentials:
         return None
     return _error("EF020", f"the connector `{cls.full_name}` has {flows} flow variable(s) but {potentials} "

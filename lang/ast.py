@@ -259,6 +259,8 @@ class TypePrefix(Node):
     """None, `parameter`, `constant` or `discrete`."""
     causality: str | None = None
     """None, `input` or `output`."""
+    stream: bool = False
+    """Declared `stream` in a connector: a quantity carried by the connector's flow (MLS 15.1)."""
 
 
 @dataclass(frozen=True)

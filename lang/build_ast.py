@@ -22,7 +22,7 @@ from .source import Span
 MAX_INTEGER_DIGITS = 309
 """An integer literal with more digits than this is beyond any Real (Python would also refuse
 to convert one of over 4,300 digits)."""
-UNSUPPORTED_PREFIXES = {"STREAM", "EXPANDABLE", "OPERATOR"}
+UNSUPPORTED_PREFIXES = {"EXPANDABLE", "OPERATOR"}
 OUTSIDE = "is not supported by mphlang (Modelica feature outside the .mph subset)"
 
 
@@ -573,17 +573,18 @@ class AstBuilder:
                     for d in decls.items], span)
 
     def type_prefix(self, span, children):
-        flow, variability, causality = False, None, None
+        flow, stream, variability, causality = False, False, None, None
         for token in children:
-            if token.type == "STREAM":
-                self._unsupported(token)
-            elif token.type == "FLOW":
-                flow = True
+            if token.type in ("STREAM", "FLOW"):
+                if flow or stream:
+                    self.sink.error("EP015", f"`flow` and `stream` on one declaration (MLS 4.4.2.2)",
+                                    self._token_span(token))
+                flow, stream = flow or token.type == "FLOW", stream or token.type == "STREAM"
             elif token.type in ("INPUT", "OUTPUT"):
                 causality = self._single(causality, token, "causality")
             else:
                 variability = self._single(variability, token, "variability")
-        return ast.TypePrefix(flow, variability, causality, span=span)
+        return ast.TypePrefix(flow, variability, causality, stream, span=span)
 
     def _single(self, previous: str | None, token: Token, what: str) -> str:
         if previous is not None:

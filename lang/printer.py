@@ -205,7 +205,8 @@ def _dims(dims: tuple) -> str:
 
 
 def _type_prefix(prefix: ast.TypePrefix) -> str:
-    words = (["flow"] if prefix.flow else []) + [w for w in (prefix.variability, prefix.causality) if w]
+    words = (["flow"] if prefix.flow else []) + (["stream"] if prefix.stream else []) \
+        + [w for w in (prefix.variability, prefix.causality) if w]
     return "".join(w + " " for w in words)
 
 
