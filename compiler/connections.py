@@ -124,23 +124,7 @@ def resolve_connections(records: list[ConnectRecord], connectors: list[tuple[Ins
             sets.union(key_a, key_b)
     for keys in _groups(sets, members):
         keys.sort()
-        leaves = [members[k] for k in keys]
-        if leaves[0].flow:
-            result.equations.append(_flow_sum(keys, members, first_record[keys[0]]))
-            continue
-        if leaves[0].stream:
-            _stream_set(keys, members, first_record[keys[0]], flow_of, result)
-            continue
-        if leaves[0].variability in ("constant", "parameter"):
-            result.asserts += _equal_values(keys, members, first_record)  # known values: checked, not solved
-            continue
-        sources = [k for k in keys if _is_source(members[k], k[1])]
-        root = sources[0] if len(sources) == 1 else keys[0]
-        for key in keys:
-            if members[key].path != members[root].path:
-                result.equations.append(_equality(members[key], members[root], first_record[key]))
-        if any(leaf.causality for leaf in leaves):
-            _check_sources(keys, members, first_record, result)
+        _set_equations(keys, members, first_record, flow_of, result)
     inside = {key[0] for key in members if key[1]}
     for connector, level in connectors:
         for leaf in connector.leaves():
@@ -149,6 +133,25 @@ def resolve_connections(records: list[ConnectRecord], connectors: list[tuple[Ins
             elif leaf.causality == "input" and leaf.path not in inside and _nested(connector):
                 result.unsourced_inputs.append(leaf)
     return result
+
+
+def _set_equations(keys: list, members: dict, first_record: dict, flow_of, result: ConnectionResult) -> None:
+    """The equations (or checks) of one connection set, by the kind of its variables."""
+    leaves = [members[k] for k in keys]
+    if leaves[0].flow:
+        result.equations.append(_flow_sum(keys, members, first_record[keys[0]]))
+    elif leaves[0].stream:
+        _stream_set(keys, members, first_record[keys[0]], flow_of, result)
+    elif leaves[0].variability in ("constant", "parameter"):
+        result.asserts += _equal_values(keys, members, first_record)  # known values: checked, not solved
+    else:
+        sources = [k for k in keys if _is_source(members[k], k[1])]
+        root = sources[0] if len(sources) == 1 else keys[0]
+        for key in keys:
+            if members[key].path != members[root].path:
+                result.equations.append(_equality(members[key], members[root], first_record[key]))
+        if any(leaf.causality for leaf in leaves):
+            _check_sources(keys, members, first_record, result)
 
 
 def _nested(connector: Instance) -> bool:
