@@ -577,7 +577,7 @@ class AstBuilder:
         for token in children:
             if token.type in ("STREAM", "FLOW"):
                 if flow or stream:
-                    self.sink.error("EP015", f"`flow` and `stream` on one declaration (MLS 4.4.2.2)",
+                    self.sink.error("EP015", "`flow` and `stream` on one declaration (MLS 4.4.2.2)",
                                     self._token_span(token))
                 flow, stream = flow or token.type == "FLOW", stream or token.type == "STREAM"
             elif token.type in ("INPUT", "OUTPUT"):
