@@ -168,12 +168,19 @@ def _through_component(builder, ref: ast.ComponentRef, lexical: ClassRef | None)
         member = builder.world.member(cls, part.name)
         if member is None or member.cls is None or part.subscripts:
             return None  # a component after the first part: not a function name (MLS 5.3.2)
+        if member.cls.cdef is not None and member.cls.cdef.protected:
+            raise StructuralError("EN006", f"`{part.name}` is protected in `{cls.full_name}`: it can be used only "
+                                  "inside that class (MLS §4.1)", ref.span)
         cls = member.cls
     return cls
 
 
 def _called_function(builder, node: ast.Call, lexical: ClassRef | None, scope: str | None = None) -> FunctionInfo:
     cls = _called_class(builder, node, lexical, scope)
+    if cls.cdef is not None and isinstance(cls.cdef.body, ast.ShortClassBody):
+        base, mods, _prefix, dims = builder.resolve_type(cls, node.span)
+        if not mods and not dims and base.restriction == "function":
+            cls = base  # `function f1 = f2;`: f1 is f2
     builder.world.require_supported(cls, node.func.span)
     if cls.restriction != "function":
         raise StructuralError("EN002", f"`{node.func.dotted}` is a {cls.restriction}, not a function", node.span)

@@ -240,7 +240,7 @@ class ClassWorld:
             return Found(literal=EnumLiteral(cls.full_name, literals.index(name) + 1, name))
         base = self.short_base(cls)
         if base is not None:
-            redeclared = _short_class_redeclaration(cls, name)
+            redeclared = _class_redeclaration(cls.cdef.body.modification, name)
             if redeclared is not None:  # `package P2 = P(redeclare model A = B)`: P2.A is B (MLS 7.3)
                 return Found(cls=ClassRef(redeclared, f"{cls.full_name}.{name}", cls.parent))
             found = self.member(base, name) if not base.is_builtin else None
@@ -266,6 +266,9 @@ class ClassWorld:
                 if isinstance(element, ast.Extends):
                     base_cls = self.resolve_base(element, cls, quiet=True)
                     found = self.member(base_cls, name) if base_cls is not None else None
+                    redeclared = _class_redeclaration(element.modification, name) if found is not None else None
+                    if redeclared is not None:  # `extends A(redeclare function f1 = f2)`: f1 is f2 here
+                        return Found(cls=ClassRef(redeclared, f"{cls.full_name}.{name}", cls))
                     if found is not None:
                         return self._seen_from(_modified_constant(found, element.modification, cls), cls)
         finally:
@@ -617,9 +620,8 @@ def _modified_constant(found: Found, modification: ast.Modification | None, scop
     return found
 
 
-def _short_class_redeclaration(cls: ClassRef, name: str) -> ast.ClassDef | None:
-    """The class `name` redeclared in the modification of short class `cls`, if any."""
-    modification = cls.cdef.body.modification
+def _class_redeclaration(modification: ast.Modification | None, name: str) -> ast.ClassDef | None:
+    """The class `name` redeclared in `modification` (of a short class or an extends clause), if any."""
     for argument in modification.arguments if modification is not None else ():
         if isinstance(argument, ast.Redeclaration) and isinstance(argument.element, ast.ClassDef) \
                 and argument.element.name == name:

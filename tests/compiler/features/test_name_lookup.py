@@ -42,3 +42,20 @@ def test_a_function_through_a_component_and_its_nested_classes(tmp_path):
 def test_a_function_through_an_array_component_is_located(tmp_path):
     text = GAIN.format(use="Real x = g.f(time);").replace("Gain g;", "Gain g[2];")
     refused(tmp_path / "M.mph", text, 19, "EN002", "`g` is an array (MLS 5.3.2)")
+
+
+def test_a_protected_function_through_a_component_is_located(tmp_path):
+    text = GAIN.format(use="Real x = g.f(time);").replace("    function f\n", "  protected\n    function f\n", 1)
+    text = text.replace("    package Nested", "  public\n    package Nested", 1)
+    refused(tmp_path / "M.mph", text, 21, "EN006", "`f` is protected in `M.Gain`")
+
+
+def test_a_function_redeclared_in_an_extends_clause_is_the_one_called(tmp_path):
+    path = tmp_path / "M.mph"
+    path.write_text("model M\n  model A\n    replaceable function f\n      input Real u;\n      output Real y;\n"
+                    "    algorithm\n      y := u;\n    end f;\n  end A;\n  model B\n"
+                    "    extends A(redeclare function f = triple);\n    function triple\n      input Real u;\n"
+                    "      output Real y;\n    algorithm\n      y := 3*u;\n    end triple;\n  end B;\n  B b;\n"
+                    "  Real x = b.f(time);\n  annotation(experiment(StopTime = 1, Interval = 0.1));\nend M;\n")
+    result = mphlang.load(path).simulate()
+    np.testing.assert_allclose(result["x"], 3 * np.asarray(result.t), rtol=1e-9, atol=1e-12)
