@@ -99,14 +99,15 @@ class _UnionFind:
 
 
 def resolve_connections(records: list[ConnectRecord], connectors: list[tuple[Instance, str]],
-                        flow_of=None) -> ConnectionResult:
+                        flow_of=None, broken: set | None = None) -> ConnectionResult:
     """Equations of all connection sets, plus `= 0` for flows of unconnected connectors.
 
     `connectors` are the interface of every component, in declaration order:
     its connector instances and its plain `input` variables (the ones a parent
     could connect), each with the path of the component where such a connect
     would be written (the origin of its `= 0` equations). `flow_of(leaf)` is the flow variable
-    of the connector holding stream variable `leaf`.
+    of the connector holding stream variable `leaf`. `broken`: (id(record), node a, node b) of the
+    connects whose overdetermined parts are not equated (`compiler.overconstrained`).
     """
     result = ConnectionResult([], [], [])
     sets = _UnionFind()
@@ -115,6 +116,8 @@ def resolve_connections(records: list[ConnectRecord], connectors: list[tuple[Ins
     for record in records:
         pairs = _pair_leaves(record, result.errors)
         for leaf_a, leaf_b in pairs:
+            if broken and (id(record), leaf_a.overdetermined, leaf_b.overdetermined) in broken:
+                continue  # a connect closing a loop: equalityConstraint instead (MLS 9.4.2)
             key_a, key_b = (leaf_a.path, record.a_inside), (leaf_b.path, record.b_inside)
             for key, leaf in ((key_a, leaf_a), (key_b, leaf_b)):
                 if key not in members:

@@ -70,6 +70,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF021 | a `connect` argument nested deeper than `m.c` (MLS §9.1) |
 | EF022 | a causal, constant or parameter variable connected to one that is not (MLS §9.3) |
 | EF023 | a constant bound to a parameter (MLS §3.8; bindings of `time` or of variables are EI013) |
+| EF024 | overdetermined connectors (MLS §9.4): two `Connections.root` in one connected set, a loop of `Connections.branch` alone |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
 | EF103 | an index out of range |
@@ -94,6 +95,7 @@ from ..lang.source import Span
 from . import arrays, astutil, experiment, records, restrictions, symbolic
 from . import symengine_api as api
 from .connections import ConnectRecord, in_stream_symbol, resolve_connections
+from .overconstrained import ConnectionGraph, is_rooted, spanning_tree
 from .flat import (
     FlatAssert, FlatDelay, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Sources, Variability,
 )
@@ -168,6 +170,10 @@ class Flattener:
         self.kept = FunctionTable()
         """User functions kept as code and their call signatures."""
         self.delays: list[FlatDelay] = []
+        self.graph = ConnectionGraph()
+        """`Connections.branch/root/potentialRoot` statements (MLS 9.4); connects are added at the end."""
+        self.root_queries: dict[str, tuple[str, str]] = {}
+        """Placeholder symbol name -> (`isRoot` or `rooted`, overdetermined path), decided at the end."""
         self.in_streams: dict[str, tuple[Instance, Span | None]] = {}
         """Stream variables whose `inStream` an equation reads -> (variable, the first use)."""
         self.connects: list[ConnectRecord] = []
@@ -185,7 +191,8 @@ class Flattener:
         """The flat model, or a CompileError with every problem found."""
         root = self.tree.root
         self._instance(root)
-        result = resolve_connections(self.connects, self.interfaces, self._stream_flow)
+        broken = self._break_loops()
+        result = resolve_connections(self.connects, self.interfaces, self._stream_flow, broken)
         self.errors += result.errors
         self.equations += result.equations
         self._define_in_streams(result)
@@ -431,6 +438,8 @@ class Flattener:
                 return self._delay(node, args)
             if not node.func.is_global and node.func.dotted in ("inStream", "actualStream"):
                 return self._stream_operator(node, args)
+            if _graph_operator(node) in ("isRoot", "rooted"):
+                return self._root_query(node, scope)
             return call_function(self.builder, node, args, named, scope.lexical, kept=self.kept, scope=scope.path)
 
         def structural(node):
@@ -556,8 +565,105 @@ class Flattener:
                            "or in an initial equation", eq.span)
                 return
             self._when(eq, scope)
+        elif isinstance(eq, ast.CallEquation) and _graph_operator(eq.call) is not None:
+            if sink is not None or initial:
+                self.error("EF007", f"`{eq.call.func.dotted}` is not allowed inside an `if` on a time-varying "
+                           "condition or in an initial equation (MLS 9.4)", eq.span)
+                return
+            self._graph_statement(eq, scope)
         elif isinstance(eq, ast.CallEquation):
             self._call_equation(eq, scope)
+
+    # ------------------------------------------------------------ overdetermined connectors (MLS 9.4)
+
+    def _graph_statement(self, eq: ast.CallEquation, scope: Scope) -> None:
+        """`Connections.branch(a, b)`, `root(a)`, `potentialRoot(a[, priority])`: recorded for the graph."""
+        name, call = _graph_operator(eq.call), eq.call
+        arity = {"branch": (2, 2), "root": (1, 1), "potentialRoot": (1, 2), "uniqueRoot": (1, 2)}.get(name)
+        if arity is None or not arity[0] <= len(call.args) + len(call.named_args) <= arity[1]:
+            raise StructuralError("EF105", f"`Connections.{name}` is not a statement taking these arguments "
+                                  "(MLS 9.4: branch(a, b), root(a), potentialRoot(a, priority))", eq.span)
+        nodes = [self._overdetermined_node(arg, scope) for arg in call.args[:arity[0]]]
+        if name == "branch":
+            self.graph.branches.append((nodes[0], nodes[1], eq.span))
+        elif name == "root":
+            self.graph.roots.append((nodes[0], eq.span))
+        elif name == "potentialRoot":
+            priority_node = call.args[1] if len(call.args) > 1 else \
+                next((a.value for a in call.named_args if a.name == "priority"), None)
+            priority = 0 if priority_node is None else self.tree.evaluate(priority_node, scope.path, scope.lexical,
+                                                                           scope.loop, "the priority of a root")
+            self.graph.potential_roots.append((nodes[0], int(priority), eq.span))
+        else:
+            raise StructuralError("EP014", f"`Connections.{name}` is not supported by mphlang (Modelica feature "
+                                  "outside the .mph subset)", eq.span)
+
+    def _overdetermined_node(self, ref, scope: Scope) -> str:
+        """The path of the overdetermined instance (type or record with `equalityConstraint`) `ref` names."""
+        def index_value(sub, end):
+            return self.builder._index(sub, scope.path, scope.lexical, scope.loop, end)
+        target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value, connect=True) \
+            if isinstance(ref, ast.ComponentRef) else None
+        if not isinstance(target, Instance) or target.overdetermined != target.path:
+            shown = ref.dotted if isinstance(ref, ast.ComponentRef) else "this argument"
+            raise StructuralError("EF105", f"`{shown}` is not an overdetermined type or record (one with an "
+                                  "`equalityConstraint` function, MLS 9.4)", getattr(ref, "span", None))
+        return target.path
+
+    def _root_query(self, node: ast.Call, scope: Scope):
+        """`Connections.isRoot(a)` / `rooted(a)`: a placeholder, true or false once the graph is known."""
+        name = _graph_operator(node)
+        if len(node.args) != 1:
+            raise StructuralError("EF105", f"`Connections.{name}` takes one argument (MLS 9.4)", node.span)
+        path = self._overdetermined_node(node.args[0], scope)
+        symbol = symbolic.var(f"Connections.{name}({path})")
+        self.root_queries[symbol.name] = (name, path)
+        self._structural_use = True
+        return se.Eq(symbol, 1)
+
+    def _break_loops(self) -> set:
+        """The spanning tree of the overdetermined connections: the (record, node a, node b) pairs of the
+        connects it breaks, whose `equalityConstraint` residues are added here (MLS 9.4.2)."""
+        for index, record in enumerate(self.connects):
+            pairs = {(a.overdetermined, b.overdetermined) for a, b in _leaf_pairs(record)
+                     if a.overdetermined and b.overdetermined}
+            self.graph.connects += [(a, b, index) for a, b in sorted(pairs)]
+        if self.graph.empty:
+            return set()
+        tree = spanning_tree(self.graph)
+        self.errors += tree.errors
+        for a, b, index in sorted(tree.broken, key=lambda e: e[2]):
+            self.guarded(lambda a=a, b=b, r=self.connects[index]: self._equality_constraint(a, b, r))
+        decided = {name: (node in tree.roots if kind == "isRoot" else is_rooted(tree, self.graph, node))
+                   for name, (kind, node) in self.root_queries.items()}
+        if decided:
+            self._decide_root_queries(decided)
+        return {(id(self.connects[index]), a, b) for a, b, index in tree.broken}
+
+    def _equality_constraint(self, a: str, b: str, record: ConnectRecord) -> None:
+        """`0 = equalityConstraint(a, b)`: the residues that replace equating a broken connect's nodes."""
+        cls = self.builder.equality_constraints[a]
+        ref = ast.ComponentRef((ast.RefPart("equalityConstraint"),), span=record.span)
+        call = ast.Call(ref, (), span=record.span)
+        values = [self._value(self.tree.nodes[p], ref) for p in (a, b)]
+        residues = call_function(self.builder, call, values, {}, cls, kept=self.kept)
+        origin = Origin(OriginKind.CONNECTION, record.component, f"equalityConstraint({a}, {b}) of {record.text}")
+        for residue in np.asarray(residues, dtype=object).flat:
+            value = symbolic.as_number(residue)
+            self.equations.append(FlatEquation(value, origin, record.span, f"0 = {value}"))
+
+    def _decide_root_queries(self, decided: dict[str, bool]) -> None:
+        mapping = {symbolic.var(name): se.Integer(1 if value else 0) for name, value in decided.items()}
+
+        def decided_in(equation: FlatEquation) -> FlatEquation:
+            if not any(s in mapping for s in equation.residual.free_symbols):
+                return equation
+            sides = {k: getattr(equation, k).xreplace(mapping) for k in ("lhs", "rhs") if getattr(equation, k) is not None}
+            return replace(equation, residual=equation.residual.xreplace(mapping), **sides)
+
+        self.equations = [decided_in(e) for e in self.equations]
+        self.initial = [decided_in(e) for e in self.initial]
+        self.asserts = [replace(a, condition=a.condition.xreplace(mapping)) for a in self.asserts]
 
     def _simple(self, eq: ast.SimpleEquation, scope: Scope, target: list, kind: OriginKind) -> None:
         if isinstance(eq.lhs, ast.OutputTuple):
@@ -1158,3 +1264,20 @@ def _in_stream_paths(expr) -> list[str]:
     """The paths p of the `inStream(p)` variables in `expr`."""
     symbols = expr.free_symbols if isinstance(expr, se.Basic) else ()
     return [s.name[len("inStream("):-1] for s in symbols if s.name.startswith("inStream(")]
+
+
+def _graph_operator(call: ast.Call) -> str | None:
+    """`branch`, `root`, ... for a call of `Connections.<name>` (the built-in package, MLS 9.4), else None."""
+    parts = call.func.parts
+    if len(parts) == 2 and parts[0].name == "Connections" and not parts[0].subscripts:
+        return parts[1].name
+    return None
+
+
+def _leaf_pairs(record: ConnectRecord):
+    """The corresponding scalar variables of a connect's two connectors (same relative names)."""
+    leaves_b = {leaf.path[len(record.b.path):]: leaf for leaf in record.b.leaves()}
+    for leaf in record.a.leaves():
+        other = leaves_b.get(leaf.path[len(record.a.path):])
+        if other is not None:
+            yield leaf, other

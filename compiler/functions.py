@@ -447,6 +447,9 @@ def _checked_depth(value, cls: ClassRef, node: ast.Call):
 
 def _output(info: FunctionInfo, env: dict, node: ast.Call, k: int = 0):
     name = info.outputs[k].name
+    dims = info.outputs[k].dims + info.outputs[k].type_dims
+    if name not in env and any(isinstance(d, ast.Number) and d.value == 0 for d in dims):
+        return np.empty(0, dtype=object)  # `output Real residue[0]`: nothing to assign
     if name not in env:
         raise StructuralError("EF105", f"output `{name}` of `{info.cls.full_name}` is never assigned", node.span)
     value = env[name]

@@ -105,6 +105,9 @@ class Instance:
     flow: bool = False
     stream: bool = False
     """A stream variable (or a record of them) of a connector (MLS 15.1)."""
+    overdetermined: str = ""
+    """Path of the overdetermined instance (a type or record with an `equalityConstraint`, MLS 9.4)
+    this is or is part of, else empty."""
     decl: ast.Component | None = None
     owner: ClassRef | None = None
     """The class whose body declares this component (lexical scope of its declaration)."""
@@ -239,6 +242,8 @@ class Instantiator:
         """Class names resolved through an instance's redeclarations (`Medium.cp`): equations that
         read one are not reused as a template for other instances of their class."""
         self.absent: set[str] = set()
+        self.equality_constraints: dict[str, ClassRef] = {}
+        """Overdetermined instance path -> the class declaring its `equalityConstraint` (MLS 9.4)."""
         """Paths of the conditional components whose condition is false (MLS 4.4.5): never instantiated."""
         self.evaluated: dict[str, str] = {}
         """Parameters whose values were needed while flattening (path -> what needed it first):
@@ -372,11 +377,23 @@ class Instantiator:
         prefix = ast.TypePrefix()
         dims: list[ast.Expr] = []
         kind_chain = []
-        while cls.cdef is not None and isinstance(cls.cdef.body, ast.ShortClassBody):
+        while cls.cdef is not None:
             body = cls.cdef.body
             kind_chain.append(cls)
             if len(kind_chain) > 50:
                 raise CompileError([Diagnostic("EI001", f"short class cycle at `{cls.full_name}`", span)])
+            extended = _type_extends(cls)
+            if extended is not None:  # `type Angle extends Real; function ... end Angle;` (MLS 4.8)
+                if extended.modification is not None:
+                    mods.append(self.mod_from_ast(extended.modification, None, cls))
+                base = self.world.resolve_base(extended, cls)
+                if base.cdef is not None and not isinstance(base.cdef.body, ast.ShortClassBody) \
+                        and _type_extends(base) is None:
+                    break  # a structured base: the type stays a class of its own
+                cls = base
+                continue
+            if not isinstance(body, ast.ShortClassBody):
+                break
             if body.modification is not None:
                 mods.append(self.mod_from_ast(body.modification, None, cls.parent))
             prefix = _merge_prefix(prefix, body.prefix)
@@ -659,11 +676,18 @@ class Instantiator:
         prefix = _merge_prefix(prefix, type_prefix)
         kind = type_cls.restriction if type_cls.restriction != "type" else base.restriction
         check_nesting(self.nodes, node, decl, base)
+        overdetermined = node.overdetermined
+        if not overdetermined:
+            constraint_cls = self._equality_constraint_class(type_cls)
+            if constraint_cls is not None:
+                overdetermined = path
+                self.equality_constraints[path] = constraint_cls
         proto = Instance(
             path, base, kind, mod,
             variability=_stronger(node.variability, prefix.variability),
             causality=prefix.causality or (node.causality if node.in_connector or node.causality else None),
-            flow=prefix.flow or node.flow, stream=prefix.stream or node.stream, decl=decl, owner=lexical, parent=node.path,
+            flow=prefix.flow or node.flow, stream=prefix.stream or node.stream, overdetermined=overdetermined,
+            decl=decl, owner=lexical, parent=node.path,
             in_connector=node.in_connector or kind == "connector", enumeration=self._enumeration_of(type_cls),
         )
         dim_exprs = tuple(decl.dims or comp.dims) + tuple(decl.type_dims) + type_dims
@@ -969,6 +993,18 @@ class Instantiator:
         if key not in self._extends_mods:
             self._extends_mods[key] = self.mod_from_ast(ext.modification, path, owner)
         return self._extends_mods[key]
+
+    def _equality_constraint_class(self, cls: ClassRef) -> ClassRef | None:
+        """The class along the type chain of `cls` that declares `equalityConstraint` (MLS 9.4), or None."""
+        for _ in range(64):
+            if cls is None or cls.cdef is None:
+                return None
+            if any(isinstance(e, ast.ClassDef) and e.name == "equalityConstraint" for e in cls.elements()):
+                return cls
+            extended = _type_extends(cls)
+            cls = self.world.resolve_base(extended, cls, quiet=True) if extended is not None \
+                else self.world.short_base(cls)
+        return None
 
     def _literals(self, cls: ClassRef) -> np.ndarray | None:
         """The literals of enumeration type `cls` (through short classes) as an array, or None."""
@@ -1371,6 +1407,18 @@ def _map_instances(fn, target):
             out[i] = r
         return out
     return fn(target)
+
+
+def _type_extends(cls: ClassRef) -> ast.Extends | None:
+    """The one `extends` of a long `type` class that declares no components (its other elements are
+    classes, e.g. an `equalityConstraint` function): such a type is its base, as a short class is."""
+    if cls.cdef is None or cls.cdef.restriction != "type" or not isinstance(cls.cdef.body, ast.LongClassBody):
+        return None
+    body = cls.cdef.body
+    extends = [e for e in body.elements if isinstance(e, ast.Extends)]
+    if len(extends) != 1 or any(isinstance(e, ast.Component) for e in body.elements) or body.equations:
+        return None
+    return extends[0]
 
 
 def _unspecified_enumeration(cls: ClassRef) -> bool:

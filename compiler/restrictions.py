@@ -366,10 +366,15 @@ def connector_problems(tree) -> list[Diagnostic]:
 
 def _balance(node, tree) -> Diagnostic | None:
     cls = node.cls
-    if cls.cdef is None or cls.cdef.partial or node.flow or _overdetermined(node):
+    if cls.cdef is None or cls.cdef.partial or node.flow:
         return None
     flows = potentials = streams = 0
+    residues: dict[str, int] = {}
     for leaf in node.leaves():
+        if leaf.overdetermined:  # counted as its equalityConstraint's residues (MLS 9.3.1)
+            if leaf.overdetermined not in residues:
+                residues[leaf.overdetermined] = _residue_count(tree, leaf.overdetermined)
+            continue
         if leaf.flow:
             flows += 1
         elif leaf.stream:
@@ -380,6 +385,9 @@ def _balance(node, tree) -> Diagnostic | None:
         return _error("EI021", f"the connector `{cls.full_name}` has stream variables and {flows} flow variables; "
                       "a stream connector has exactly one scalar flow variable (MLS 15.1)", cls.cdef.span,
                       Note(f"used by `{node.path}`", node.span))
+    if any(count is None for count in residues.values()):
+        return None  # the residue count is not known here: the compiler reports the function's problem
+    potentials += sum(residues.values())
     if flows == 0 or flows == potentials:
         return None
     return _error("EF020", f"the connector `{cls.full_name}` has {flows} flow variable(s) but {potentials} "
@@ -387,11 +395,19 @@ def _balance(node, tree) -> Diagnostic | None:
                   "(MLS §9.3.1)", cls.cdef.span, Note(f"used by `{node.path}`", node.span))
 
 
-def _overdetermined(node) -> bool:
-    """A connector holding a record or type with an `equalityConstraint` (MLS §9.4): counted differently."""
-    for child in node.children.values():
-        cls = child.cls
-        if not cls.is_builtin and any(isinstance(e, ast.ClassDef) and e.name == "equalityConstraint"
-                                      for e in cls.elements()):
-            return True
-    return False
+def _residue_count(tree, path: str) -> int | None:
+    """The size of the `residue` output of the `equalityConstraint` of overdetermined instance `path`."""
+    builder = tree.builder
+    found = builder.world.member(builder.equality_constraints[path], "equalityConstraint")
+    if found is None or found.cls is None:
+        return None
+    outputs = [c for c, _o, _v in builder.class_info(found.cls).components if c.prefix.causality == "output"]
+    if len(outputs) != 1:
+        return None
+    size = 1
+    for dim in outputs[0].dims + outputs[0].type_dims:
+        try:
+            size *= int(builder.evaluate(dim, None, found.cls, {}, "the size of a residue"))
+        except Exception:  # noqa: BLE001 - a size the function's own check reports
+            return None
+    return size
