@@ -297,10 +297,12 @@ def _evaluate(builder, info: FunctionInfo, expr: ast.Expr, env: dict, lexical, k
             if ref.parts[0].subscripts:
                 return _subscript(builder, info, value, ref, env, lexical, kept)
             return value
-        if name in env and isinstance(env[name], RecordValue) and not any(p.subscripts for p in ref.parts):
-            value = env[name]  # `r.a.b` of a record input
+        if name in env and isinstance(env[name], RecordValue) and not ref.parts[0].subscripts:
+            value = env[name]  # `r.a.b`, `r.T[1, 2]` of a record input
             for part in ref.parts[1:]:
                 value = field_of(value, part.name, ref.span)
+                if part.subscripts:
+                    value = _subscript(builder, info, value, ref, env, lexical, kept, part.subscripts)
             return value
         target = builder.locate(ref, None, lexical, {}, lambda e, end: builder._index(e, None, lexical, {}, end))
         return builder.value_of_target(target, ref, f"a name in function `{info.cls.full_name}`")
@@ -311,11 +313,11 @@ def _evaluate(builder, info: FunctionInfo, expr: ast.Expr, env: dict, lexical, k
     return symbolic.to_symbolic(expr, resolve, call=call)
 
 
-def _subscript(builder, info, value, ref: ast.ComponentRef, env: dict, lexical, kept):
+def _subscript(builder, info, value, ref: ast.ComponentRef, env: dict, lexical, kept, subscripts=None):
     if not isinstance(value, np.ndarray):
         raise StructuralError("EF102", f"`{ref.dotted}` is not an array", ref.span)
     index = []
-    for sub, size in zip(ref.parts[0].subscripts, value.shape):
+    for sub, size in zip(subscripts if subscripts is not None else ref.parts[0].subscripts, value.shape):
         converted = symbolic.to_symbolic(sub, lambda r: _evaluate(builder, info, r, env, lexical, kept), end=size)
         try:
             index.append(int(converted) - 1)

@@ -66,3 +66,13 @@ def test_misused_records_are_located(tmp_path, equation, code, fragment):
 def test_a_record_bound_to_a_number_is_located(tmp_path):
     refused(tmp_path / "M.mph", "model M\n  record R\n    Real a;\n  end R;\n  R r = 3;\nend M;\n", 5, "EF101",
             "is no record value")
+
+
+def test_a_function_reads_an_element_of_an_array_field_of_a_record_input(tmp_path):
+    path = tmp_path / "M.mph"
+    path.write_text("model M\n  record R\n    Real T[2, 2];\n  end R;\n  function corner\n    input R r;\n"
+                    "    output Real y;\n  algorithm\n    y := r.T[1, 2] + 10*r.T[2, 1];\n  end corner;\n"
+                    "  R q(T = {{1, 2*time}, {3, 4}});\n  Real y = corner(q);\n"
+                    "  annotation(experiment(StopTime = 1, Interval = 0.1));\nend M;\n")
+    result = mphlang.load(path).simulate()
+    np.testing.assert_allclose(result["y"], 2 * np.asarray(result.t) + 30, rtol=1e-12)
