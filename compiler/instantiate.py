@@ -241,6 +241,8 @@ class Instantiator:
         self.instance_lookups = 0
         """Class names resolved through an instance's redeclarations (`Medium.cp`): equations that
         read one are not reused as a template for other instances of their class."""
+        self._making: set[str] = set()
+        """Paths whose instances are being made (a declaration that needs itself is EI006)."""
         self.absent: set[str] = set()
         self.equality_constraints: dict[str, ClassRef] = {}
         """Overdetermined instance path -> the class declaring its `equalityConstraint` (MLS 9.4)."""
@@ -545,6 +547,11 @@ class Instantiator:
             return None
         if path in self.failed:
             raise AlreadyReported(path)
+        if path in self._making:  # `Real a[a]`: its declaration needs itself
+            self.failed.add(path)
+            raise StructuralError("EI006", f"the declaration of `{path}` depends on `{path}` itself (its size, "
+                                  "condition or type modification)", comp.span)
+        self._making.add(path)
         try:
             if comp.condition is not None and not self._present(node, comp, owner):
                 self.absent.add(path)
@@ -554,6 +561,8 @@ class Instantiator:
         except (StructuralError, CompileError):
             self.failed.add(path)
             raise
+        finally:
+            self._making.discard(path)
         node.children[name] = created
         return created
 

@@ -394,3 +394,10 @@ def test_a_start_value_dividing_by_a_zero_parameter_is_no_crash(tmp_path, kappa)
     assert result.status in ("success", "failed") and result.message is not None
     if result.status == "success":  # the start value is a guess: x starts at its default 0
         np.testing.assert_allclose(result["x"], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("declaration", ["Real a[a];", "parameter Boolean b = true; Real c if c > 0;"])
+def test_a_declaration_that_needs_itself_is_located(tmp_path, declaration):
+    """`Real a[a]` (seed-23 fuzz run) recursed until Python's stack limit."""
+    message = refused(tmp_path, f"model M\n  {declaration}\nend M;\n", "EI006", 2)
+    assert "depends on" in message and "itself" in message
