@@ -200,6 +200,12 @@ HOSTILE_DECLARATIONS = (
     "model MA replaceable model B Real x; end B; end MA; extends MA; model extends C end C;",
     "model MA replaceable model B Real x; end B; end MA; extends MA; model extends B(y = 1) end B;",
     "package PP replaceable model L = Real; end PP; package PQ = PP(redeclare model L = PQ); PQ.L lq;",
+    "connector SC flow Real m; stream Real h; end SC; SC sc; Real hs = inStream(sc.h);",
+    "connector SC flow Real m; stream Real h; end SC; SC sc; Real hs = actualStream(sc.m);",
+    "connector SC Real p; stream Real h; end SC; SC sc;", "stream Real sx;",
+    "type TA extends Real; function equalityConstraint input TA a; input TA b; output Real r[0]; algorithm "
+    "end equalityConstraint; end TA; TA ta;",
+    "type TB extends Real; end TB; TB tb = time;", "Real a2[a2];",
 )
 HOSTILE_EQUATIONS = (
     "x = 1/0;", "der(time) = 1;", "time = 1;", "connect(x, x);", "der(der(der(q))) = q;", "0 = 0;",
@@ -210,6 +216,8 @@ HOSTILE_EQUATIONS = (
     "sqrt(-1) = y;", "y = noEvent(y);", "y = smooth(-1, y);", "y = homotopy();", "y = der(1);",
     "y = delay(y, -1);", "y = 1e309;", "y = 10^400;", "y = 1/(time - 1);", "y = log(time - 1);",
     "y = asin(time);", "y = sqrt(1 - time);", "der(y) = y^2 + 1;", "der(y) = exp(1000 * y);",
+    "Connections.root(x);", "Connections.branch(x, y);", "Connections.potentialRoot(x, -1);",
+    "y = if Connections.isRoot(x) then 1 else 0;", "y = inStream(x);",
 )
 
 
