@@ -842,8 +842,13 @@ class Instantiator:
         """(class, its redeclaration or None) when the type of `comp` in `node` names a replaceable class
         of `node`'s class that a redeclaration replaced (MLS 7.3: `C c(redeclare model Load = R)`,
         or `redeclare model Load = R;` in a class extending C); None when nothing replaced it."""
-        ref = comp.type_name
-        if ref.is_global:
+        return self._replaced_name(node, comp.type_name, lexical)
+
+    def _replaced_name(self, node: Instance | None, ref: ast.ComponentRef, lexical: ClassRef | None):
+        """(class, the redeclaration or None) that class name `ref`, written in class `lexical`, stands
+        for in instance `node` when a redeclaration for that instance changed its first name; None
+        when none did."""
+        if ref.is_global or node is None:
             return None
         found = self.world.lookup_first(ref.parts[0].name, lexical)
         if found is None or found.cls is None:
@@ -858,11 +863,11 @@ class Instantiator:
             cls = member.cls
         return cls, (redeclared if len(ref.parts) == 1 else None)
 
-    def _class_in_instance(self, node: Instance | None, name: str, found: ClassRef):
+    def _class_in_instance(self, node: Instance, name: str, found: ClassRef):
         """(class, the redeclaration that put it there or None) that name `name`, found lexically as
         class `found`, stands for inside instance `node`: `found` unless it is a class of `node`'s
         class (or a base) that a modifier or a `redeclare` element of a subclass replaced (MLS 7.3)."""
-        if node is None or node.cls.is_builtin or found.cdef is None \
+        if node.cls.is_builtin or found.cdef is None \
                 or not any(c is found.parent for c in self._hierarchy(node.cls)):
             return found, None
         current = self.world.member(node.cls, name)
@@ -889,20 +894,8 @@ class Instantiator:
     def class_seen_from(self, ref: ast.ComponentRef, scope: str | None, lexical: ClassRef | None) -> ClassRef | None:
         """The class `ref` names seen from class `lexical` in instance `scope` (its first name perhaps
         redeclared for that instance: `Medium.density`); None when there is none."""
-        cls = self.world.resolve_class_ref(ref, lexical, ref.span, quiet=True)
-        node = self.nodes.get(scope) if scope is not None and not ref.is_global else None
-        found = self.world.lookup_first(ref.parts[0].name, lexical) if node is not None else None
-        if found is None or found.cls is None:
-            return cls
-        replaced, _redeclared = self._class_in_instance(node, ref.parts[0].name, found.cls)
-        if replaced is found.cls:
-            return cls
-        for part in ref.parts[1:]:
-            member = self.world.member(replaced, part.name)
-            if member is None or member.cls is None:
-                return None
-            replaced = member.cls
-        return replaced
+        replaced = self._replaced_name(self.nodes.get(scope) if scope is not None else None, ref, lexical)
+        return replaced[0] if replaced else self.world.resolve_class_ref(ref, lexical, ref.span, quiet=True)
 
     def _check_class_redeclaration(self, name: str, cls: ClassRef, current: ClassRef, original: ClassRef,
                                    redeclared: Redeclared | None) -> None:
@@ -958,19 +951,8 @@ class Instantiator:
         if not isinstance(body, ast.ShortClassBody) or body.modification is not None or body.dims \
                 or body.literals or body.unspecified or body.base.is_global or body.prefix != ast.TypePrefix():
             return None
-        found = self.world.lookup_first(body.base.parts[0].name, lexical)
-        if found is None or found.cls is None:
-            return None
-        cls, _redeclared = self._class_in_instance(self.nodes.get(scope) if scope is not None else None,
-                                                   body.base.parts[0].name, found.cls)
-        if cls is found.cls:
-            return None
-        for part in body.base.parts[1:]:
-            member = self.world.member(cls, part.name)
-            if member is None or member.cls is None:
-                return None
-            cls = member.cls
-        return cls
+        replaced = self._replaced_name(self.nodes.get(scope) if scope is not None else None, body.base, lexical)
+        return replaced[0] if replaced else None
 
     def _hierarchy(self, cls: ClassRef) -> list[ClassRef]:
         """`cls` and all its base classes (extends followed, short classes too; cached)."""
