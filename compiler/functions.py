@@ -177,7 +177,7 @@ def _through_component(builder, ref: ast.ComponentRef, lexical: ClassRef | None)
 
 def _called_function(builder, node: ast.Call, lexical: ClassRef | None, scope: str | None = None) -> FunctionInfo:
     cls = _called_class(builder, node, lexical, scope)
-    if cls.cdef is not None and isinstance(cls.cdef.body, ast.ShortClassBody):
+    if cls.cdef is not None and isinstance(cls.cdef.body, ast.ShortClassBody) and cls.restriction == "function":
         base, mods, _prefix, dims = builder.resolve_type(cls, node.span)
         if not mods and not dims and base.restriction == "function":
             cls = base  # `function f1 = f2;`: f1 is f2

@@ -880,8 +880,10 @@ class Instantiator:
                                                 for ext, owner in self._extends_clauses(node.cls)]
         chain = [r for r in self.merge_all(mods, name).redeclare if isinstance(r.element, ast.ClassDef)]
         redeclared = chain[0] if chain else None
+        if any(current.cdef is r.element for r in chain):
+            current = found  # the class-level view of an extends redeclaration: it replaces `found`
         outside = node.mod.children.get(name)
-        if outside is not None and outside.redeclare and current.cdef.protected:
+        if outside is not None and outside.redeclare and (current.cdef.protected or found.cdef.protected):
             raise StructuralError("EN006", f"`{name}` is protected and cannot be redeclared here (only in an "
                                   "extends clause; MLS §4.1)", outside.span)
         cls = self._redeclared_class(redeclared) if redeclared else current

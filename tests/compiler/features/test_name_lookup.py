@@ -59,3 +59,8 @@ def test_a_function_redeclared_in_an_extends_clause_is_the_one_called(tmp_path):
                     "  Real x = b.f(time);\n  annotation(experiment(StopTime = 1, Interval = 0.1));\nend M;\n")
     result = mphlang.load(path).simulate()
     np.testing.assert_allclose(result["x"], 3 * np.asarray(result.t), rtol=1e-9, atol=1e-12)
+
+
+def test_a_class_alias_of_a_function_is_not_a_function(tmp_path):
+    refused(tmp_path / "M.mph", "model M\n  function f\n    input Real u;\n    output Real y = u;\n  algorithm\n"
+            "  end f;\n  class g = f;\n  Real x = g(time);\nend M;\n", 8, "EN002", "`g` is a class, not a function")

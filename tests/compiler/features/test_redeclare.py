@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import mphlang
 from features_support import refused, simulate
 
 
@@ -98,3 +99,34 @@ def test_a_redeclare_element_needs_an_inherited_element(tmp_path):
     refused(tmp_path / "M.mph", "model M\n  model A\n    Real x = 1;\n  end A;\n  model B\n    extends A;\n"
             "    redeclare Real y = 2;\n  end B;\n  B b;\nend M;\n", 7, "EI033",
             "no base class of `B` has an element `y` to redeclare")
+
+
+PROTECTED = """model M
+  model A
+    C1 c;
+  protected
+    replaceable model C1
+      Real x = 1;
+    end C1;
+  end A;
+  model C2
+    Real x = 2;
+  end C2;
+  model B
+    extends A(redeclare model C1 = C2);
+  end B;
+  {use}
+  annotation(experiment(StopTime = 1));
+end M;
+"""
+
+
+def test_a_protected_class_is_redeclared_in_an_extends_clause(tmp_path):
+    path = tmp_path / "M.mph"
+    path.write_text(PROTECTED.format(use="B b;"))
+    assert mphlang.load(path).simulate()["b.c.x"][-1] == 2
+
+
+def test_a_protected_class_redeclared_by_a_component_modifier_is_located(tmp_path):
+    refused(tmp_path / "M.mph", PROTECTED.format(use="B b(redeclare model C1 = A);"), 15, "EN006",
+            "`C1` is protected and cannot be redeclared here")
