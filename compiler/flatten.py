@@ -380,12 +380,29 @@ class Flattener:
             self.error("EF101", f"the String `{leaf.path}` must be a parameter or a constant to have a value",
                        leaf.span)
 
+    def _state_select(self, expr: ast.Expr, bound, leaf: Instance) -> str:
+        """`StateSelect.prefer`, or an `if` over parameters choosing one (the MSL media's
+        `if preferredMediumStates then StateSelect.prefer else StateSelect.default`)."""
+        while isinstance(expr, ast.IfExpr):
+            chosen = expr.else_value
+            for condition, value in expr.branches:
+                known = self.tree.evaluate(condition, bound.scope, bound.lexical, None,
+                                           f"the stateSelect of `{leaf.path}`")
+                if symbolic.as_condition(known, condition.span) == se.true:
+                    chosen = value
+                    break
+            expr = chosen
+        if isinstance(expr, ast.ComponentRef) and expr.parts[-1].name in ("never", "avoid", "default", "prefer",
+                                                                            "always"):
+            return expr.parts[-1].name
+        raise StructuralError("EI005", "stateSelect must be StateSelect.never|avoid|default|prefer|always", expr.span)
+
     def _attribute(self, leaf: Instance, name: str):
         bound = leaf.mod.children[name].binding
         if bound is None:
             return None
         if name == "stateSelect":
-            return _state_select(bound.expr)
+            return self._state_select(bound.expr, bound, leaf)
         if name == "fixed":
             value = self.builder.bound_value(bound, f"the `fixed` attribute of `{leaf.path}`")
             return bool(symbolic.as_condition(value) == se.true)
@@ -1175,10 +1192,6 @@ def _variability(leaf: Instance) -> Variability:
     return Variability.CONTINUOUS
 
 
-def _state_select(expr: ast.Expr) -> str:
-    if isinstance(expr, ast.ComponentRef):
-        return expr.parts[-1].name
-    raise StructuralError("EI005", "stateSelect must be StateSelect.never|avoid|default|prefer|always", expr.span)
 
 
 def _bool(value) -> bool | None:

@@ -65,3 +65,13 @@ def test_misused_literals_are_located(tmp_path, declarations, code, fragment):
 def test_bad_literal_lists_are_refused(tmp_path, literals, fragment):
     refused(tmp_path / "M.mph", f"model M\n  type E = enumeration({literals});\n  E e = E.{literals.split(',')[0]};\n"
             "end M;\n", 2, "EI030", fragment)
+
+
+@pytest.mark.parametrize("prefer, expected", [("true", "prefer"), ("false", "avoid")])
+def test_state_select_chosen_by_a_parameter(tmp_path, prefer, expected):
+    """The MSL media write `p(stateSelect = if preferredMediumStates then StateSelect.prefer else ...)`."""
+    path = tmp_path / "M.mph"
+    path.write_text(f"model M\n  parameter Boolean preferStates = {prefer};\n"
+                    "  Real x(start = 1, fixed = true, stateSelect = if preferStates then StateSelect.prefer\n"
+                    "         else StateSelect.avoid);\nequation\n  der(x) = -x;\nend M;\n")
+    assert mphlang.load(path).flat.variables["x"].state_select == expected
