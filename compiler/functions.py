@@ -54,8 +54,9 @@ def function_info(builder, cls: ClassRef) -> FunctionInfo:
         return _INFOS[id(cls)]
     info = builder.class_info(cls)
     inputs, outputs, local = [], [], []
-    for comp, _owner, _via in info.components:
-        target = {"input": inputs, "output": outputs}.get(comp.prefix.causality, local)
+    for comp, owner, _via in info.components:
+        causality = comp.prefix.causality or builder._declared_type(comp, owner)[3].causality  # `type In = input Real`
+        target = {"input": inputs, "output": outputs}.get(causality, local)
         target.append(comp)
     statements = tuple(s for section, _ in info.algorithms for s in section.statements)
     _check_model_only(statements, {c.name for c in inputs + outputs + local})

@@ -1386,8 +1386,9 @@ def index_mod(mod: Mod, index: tuple[int, ...], dims: tuple[int, ...]) -> Mod:
     binding = mod.binding
     if binding is not None and not mod.each:
         binding = replace(binding, index=binding.index + index, shape=binding.shape + dims)
-    children = {k: (c if c.each else index_mod(c, index, dims)) for k, c in mod.children.items()}
-    return Mod(binding, children, mod.each, mod.final, mod.span)
+    # an `each` child applies whole to every element, then its own arrays index it as usual
+    children = {k: (replace(c, each=False) if c.each else index_mod(c, index, dims)) for k, c in mod.children.items()}
+    return Mod(binding, children, mod.each, mod.final, mod.span, mod.redeclare)
 
 
 def _map_instances(fn, target):

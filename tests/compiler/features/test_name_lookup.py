@@ -64,3 +64,20 @@ def test_a_function_redeclared_in_an_extends_clause_is_the_one_called(tmp_path):
 def test_a_class_alias_of_a_function_is_not_a_function(tmp_path):
     refused(tmp_path / "M.mph", "model M\n  function f\n    input Real u;\n    output Real y = u;\n  algorithm\n"
             "  end f;\n  class g = f;\n  Real x = g(time);\nend M;\n", 8, "EN002", "`g` is a class, not a function")
+
+
+def test_each_gives_an_array_value_to_every_element_of_an_array_of_components(tmp_path):
+    path = tmp_path / "M.mph"
+    path.write_text("model M\n  model C\n    parameter Real a[3];\n    parameter Real d;\n  end C;\n"
+                    "  C c[2](each a = {1, 2, 3}, d = {4, 5});\n  Real s = sum(c[2].a) + c[1].d;\n"
+                    "  annotation(experiment(StopTime = 1));\nend M;\n")
+    assert mphlang.load(path).simulate()["s"][-1] == 10
+
+
+def test_a_function_takes_its_causality_from_a_short_type(tmp_path):
+    path = tmp_path / "M.mph"
+    path.write_text("model M\n  type In = input Real;\n  type Out = output Real[2];\n  function f\n    In u;\n"
+                    "    Out y;\n  algorithm\n    y := {u, 2*u};\n  end f;\n  Real x[2] = f(time);\n"
+                    "  annotation(experiment(StopTime = 1, Interval = 0.5));\nend M;\n")
+    result = mphlang.load(path).simulate()
+    np.testing.assert_allclose(result["x[2]"], 2 * np.asarray(result.t), rtol=1e-12)
