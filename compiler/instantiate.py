@@ -241,6 +241,9 @@ class Instantiator:
         self.instance_lookups = 0
         """Class names resolved through an instance's redeclarations (`Medium.cp`): equations that
         read one are not reused as a template for other instances of their class."""
+        self._hidden_inners: dict[tuple[str, str], Instance] = {}
+        """(path, name) -> the inner part of an `inner outer` component (MLS 5.4): what the outer
+        components below it stand for, while the name itself is the enclosing inner one."""
         self._making: set[str] = set()
         """Paths whose instances are being made (a declaration that needs itself is EI006)."""
         self.absent: set[str] = set()
@@ -503,6 +506,9 @@ class Instantiator:
                 child = self.guarded(lambda c=current, n=comp.name: self.child(c, n))
                 if child is not None:
                     ordered[comp.name] = child
+            for (path, name), hidden in self._hidden_inners.items():
+                if path == current.path:
+                    ordered[f"{name} (inner)"] = hidden  # flattened with the others, found by no name
             current.children.clear()
             current.children.update(ordered)
             self.guarded(lambda c=current, i=info: self._check_modified_names(c, i))
@@ -557,6 +563,9 @@ class Instantiator:
                 self.absent.add(path)
                 return None
             created = self._inner_of(node, comp) if comp.outer else None
+            if created is not None and comp.inner:  # `inner outer`: the name is the outer one; the
+                hidden = self._make(node, replace(comp, outer=False), owner, via, info)  # inner serves below
+                self._hidden_inners[(node.path, name)] = hidden
             created = created or self._make(node, comp, owner, via, info)
         except (StructuralError, CompileError):
             self.failed.add(path)
@@ -598,7 +607,7 @@ class Instantiator:
             info = self.class_info(ancestor.cls)
             position = info.by_name.get(comp.name)
             if position is not None and info.components[position][0].inner:
-                inner = self.child(ancestor, comp.name)
+                inner = self._hidden_inners.get((ancestor.path, comp.name)) or self.child(ancestor, comp.name)
                 self._check_outer(node, comp, inner)
                 return inner
         if comp.inner:
@@ -617,7 +626,7 @@ class Instantiator:
         """EI031 unless the outer declaration `comp` of `node` can stand for `inner` (MLS 5.4): no
         modification of it, and the inner of the same type (or a subtype) and the same sizes."""
         modified = comp.modification is not None or not node.mod.children.get(comp.name, EMPTY).empty
-        if modified:
+        if modified and not comp.inner:  # the modification of an `inner outer` one is for its inner part
             raise StructuralError("EI031", f"the outer component `{comp.name}` cannot be modified: its value "
                                   "is the inner one's (MLS 5.4)", comp.span)
         owner = next(o for c, o, _via in self.class_info(node.cls).components if c is comp)

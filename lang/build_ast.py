@@ -562,8 +562,6 @@ class AstBuilder:
         decls = rest[-1]
         type_dims = _dims(rest[:-1])
         inner, outer = bool(_tokens(children, "INNER")), bool(_tokens(children, "OUTER"))
-        if inner and outer:  # its own name means the outer one inside its declaration: not modelled
-            self._unsupported(_tokens(children, "INNER")[0], f"`inner outer` {OUTSIDE}")
         replaceable, redeclare = bool(_tokens(children, "REPLACEABLE")), bool(_tokens(children, "REDECLARE"))
         constraint = _of_type(children, ast.Constraint)
         return Seq([ast.Component(d.name, type_name, prefix, final, d.dims, type_dims, d.modification,

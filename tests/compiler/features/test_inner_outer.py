@@ -38,6 +38,13 @@ def test_an_outer_component_adds_no_variables(drop):
     assert drop["world.g"][0] == 9.81 and drop["moon.world.g"][0] == 1.62
 
 
+def test_an_inner_outer_component_serves_below_what_it_makes_of_the_one_above():
+    result = mphlang.load(MODEL, "InnerOuter.Nested").simulate()
+    t = np.asarray(result.t)
+    np.testing.assert_allclose(result["half.body.v"], falling(t, 1, 4.905, 0.5), rtol=1e-5, atol=1e-8)
+    assert result["half.world.g"][0] == 4.905 and result["world.g"][0] == 9.81  # the inner part, the outer
+
+
 def test_a_missing_inner_is_made_at_the_top_level_with_a_warning(caplog):
     model = mphlang.load(MODEL, "InnerOuter.Alone")
     with caplog.at_level(logging.WARNING):

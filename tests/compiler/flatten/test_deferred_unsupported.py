@@ -15,9 +15,9 @@ from mphlang.lang.parser import parse
 
 LIBRARY = """package P
   type Color = enumeration(:);
-  model WithInnerOuter
-    inner outer Real y;
-  end WithInnerOuter;
+  expandable connector Bus
+    Real x;
+  end Bus;
   function external_f
     input Real u;
     output Real y;
@@ -41,8 +41,8 @@ def test_unused_classes_with_unsupported_constructs_do_not_refuse_the_file():
 
 
 @pytest.mark.parametrize("use, line, word", [
-    ("model M\n  P.WithInnerOuter w;\nend M;\n", 4, "inner outer"),
-    ("model M\n  extends P.WithInnerOuter;\nend M;\n", 4, "inner outer"),
+    ("model M\n  P.Bus w;\nend M;\n", 3, "expandable"),
+    ("model M\n  connector C\n    extends P.Bus;\n  end C;\n  C c;\nend M;\n", 3, "expandable"),
     ("model M\n  P.Color c;\nend M;\n", 2, "enumeration(:)"),
     ("model M\n  Real y = P.external_f(time);\nend M;\n", 9, "external"),
 ])
@@ -57,5 +57,5 @@ def test_a_used_class_reports_its_unsupported_construct_with_the_use(use, line, 
 
 def test_the_model_itself_reports_its_unsupported_construct():
     with pytest.raises(CompileError) as info:
-        flatten_p("", "P.WithInnerOuter")
-    assert [(d.code, d.span.line) for d in info.value.diagnostics] == [("EP014", 4)]
+        flatten_p("", "P.Bus")
+    assert ("EP014", 3) in [(d.code, d.span.line) for d in info.value.diagnostics]
