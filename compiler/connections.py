@@ -179,7 +179,8 @@ def _pair_leaves(record: ConnectRecord, errors: list[Diagnostic]) -> list[tuple[
         mismatch = [n for n in leaves_a if (leaves_a[n].flow, leaves_a[n].stream) != (leaves_b[n].flow,
                                                                                      leaves_b[n].stream)]
     if not mismatch:
-        kinds = [n for n in leaves_a if _connect_kind(leaves_a[n]) != _connect_kind(leaves_b[n])]
+        kinds = [n for n in leaves_a if _connect_kind(leaves_a[n]) != _connect_kind(leaves_b[n])
+                 and not (leaves_a[n].in_expandable or leaves_b[n].in_expandable)]
         if kinds:
             errors.append(_kind_mismatch(record, leaves_a[kinds[0]], leaves_b[kinds[0]]))
             return []

@@ -70,6 +70,7 @@ Error codes of the front half of the compiler (names, instantiation, flattening)
 | EF021 | a `connect` argument nested deeper than `m.c` (MLS §9.1) |
 | EF022 | a causal, constant or parameter variable connected to one that is not (MLS §9.3) |
 | EF023 | a constant bound to a parameter (MLS §3.8; bindings of `time` or of variables are EI013) |
+| EF025 | an equation reading a member of an expandable connector that no connect makes present (MLS §9.1.3) |
 | EF024 | overdetermined connectors (MLS §9.4): two `Connections.root` in one connected set, a loop of `Connections.branch` alone |
 | EF101 | an expression that cannot be converted |
 | EF102 | a subscript on a non-array, or the wrong number of subscripts |
@@ -103,7 +104,7 @@ from .algorithms import flatten_algorithm
 from .funcbody import FunctionTable
 from .functions import call_function, call_outputs
 from .instantiate import (
-    ATTRIBUTES, AbsentComponent, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate,
+    ATTRIBUTES, EMPTY, AbsentComponent, AlreadyReported, Instance, InstanceTree, StructuralError, instantiate,
 )
 from .lookup import ClassRef, ClassWorld, closest
 from .records import RECORD_KINDS, pick_bound
@@ -175,6 +176,8 @@ class Flattener:
         self.root_queries: dict[str, tuple[str, str]] = {}
         """Placeholder symbol name -> (`isRoot` or `rooted`, overdetermined path), decided at the end."""
         self.in_streams: dict[str, tuple[Instance, Span | None]] = {}
+        self.expandable_pairs: list[tuple[Instance, Instance]] = []
+        """connects between two expandable connectors (their members are united, MLS 9.1.3)."""
         """Stream variables whose `inStream` an equation reads -> (variable, the first use)."""
         self.connects: list[ConnectRecord] = []
         self.interfaces: list[tuple[Instance, str]] = []
@@ -190,7 +193,9 @@ class Flattener:
     def run(self) -> FlatModel:
         """The flat model, or a CompileError with every problem found."""
         root = self.tree.root
+        self._augment_expandable()
         self._instance(root)
+        self._remove_absent_members()
         broken = self._break_loops()
         result = resolve_connections(self.connects, self.interfaces, self._stream_flow, broken)
         self.errors += result.errors
@@ -811,6 +816,138 @@ class Flattener:
 
     # ------------------------------------------------------------ connect, when, calls
 
+    # ------------------------------------------------------------ expandable connectors (MLS 9.1.3)
+
+    def _augment_expandable(self) -> None:
+        """Members that connects add to expandable connectors, before any equation reads them: a
+        `connect(m.ro, ec.ro)` with `ro` undeclared makes `ec.ro` of the type of `m.ro`, and the
+        expandable connectors connected to each other get the union of their members."""
+        buses = [n for n in self.tree.nodes.values() if _is_expandable(n)]
+        if not buses:
+            return
+        for bus in buses:
+            for name, mod in bus.mod.children.items():
+                self.error("EF002", f"`{bus.path}.{name}` is a member of an expandable connector, which cannot be "
+                           "modified: it takes what is connected to it (MLS 9.1.3)", mod.span or bus.span)
+        for node in list(self.tree.nodes.values()):
+            if node.cls.is_builtin or node.is_array or node.in_connector:
+                continue
+            for section, owner in self.tree.class_info(node.cls).equations:
+                scope = Scope(node.path, owner)
+                for eq in section.equations:
+                    if isinstance(eq, ast.ConnectEquation) and not section.initial:
+                        self.guarded(lambda e=eq, s=scope: self._augment(e, s))
+        self._unite_expandable()
+
+    def _augment(self, eq: ast.ConnectEquation, scope: Scope) -> None:
+        sides = [self._bus_side(ref, scope) for ref in (eq.a, eq.b)]
+        missing = [s for s in sides if isinstance(s, tuple)]
+        if len(missing) == 2:
+            raise StructuralError("EF002", "a connect between two undeclared members of expandable connectors: "
+                                  "one side must give the member its type (MLS 9.1.3)", eq.span)
+        if missing:
+            (bus, name), other = missing[0], next(s for s in sides if not isinstance(s, tuple))
+            if isinstance(other, Instance):
+                self._add_member(bus, name, other)
+        elif all(isinstance(s, Instance) and _is_expandable(s) for s in sides):
+            self.expandable_pairs.append((sides[0], sides[1]))
+
+    def _bus_side(self, ref: ast.ComponentRef, scope: Scope):
+        """The instance `ref` names, or (expandable connector, member name) for a member not there yet."""
+        def index_value(sub, end):
+            return self.builder._index(sub, scope.path, scope.lexical, scope.loop, end)
+        if len(ref.parts) > 1 and not ref.parts[-1].subscripts:
+            prefix = ast.ComponentRef(ref.parts[:-1], ref.is_global, span=ref.span)
+            try:
+                bus = self.builder.locate(prefix, scope.path, scope.lexical, scope.loop, index_value, connect=True)
+            except (StructuralError, CompileError):
+                bus = None
+            name = ref.parts[-1].name
+            if isinstance(bus, Instance) and _is_expandable(bus) and self.builder.child(bus, name) is None:
+                return bus, name
+        try:
+            return self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value, connect=True)
+        except (StructuralError, CompileError):
+            return None  # the main pass reports it
+
+    def _add_member(self, bus: Instance, name: str, template: Instance) -> None:
+        if name not in bus.children:
+            bus.children[name] = self._clone(template, f"{bus.path}.{name}", bus.path)
+
+    def _clone(self, template: Instance, path: str, parent: str) -> Instance:
+        """A member made after `template`'s structure (its variables, none of its modifications)."""
+        copy = replace(template, path=path, parent=parent, mod=EMPTY, children={}, elements={}, in_connector=True,
+                       in_expandable=True, causality=None)  # a bus member has no causality of its own
+        self.tree.nodes[path] = copy
+        for name, child in template.children.items():
+            if child.parent == template.path:
+                copy.children[name] = self._clone(child, f"{path}.{name}", path)
+        for index, element in template.elements.items():
+            copy.elements[index] = self._clone(element, f"{path}[{','.join(map(str, index))}]", parent)
+        return copy
+
+    def _unite_expandable(self) -> None:
+        """Every expandable connector of a connected group has every member any of them has."""
+        groups: dict[str, list[Instance]] = {}
+        root = {}
+
+        def find(path):
+            while root.get(path, path) != path:
+                path = root[path]
+            return path
+
+        for a, b in self.expandable_pairs:
+            root.setdefault(a.path, a.path)
+            root.setdefault(b.path, b.path)
+            root[find(b.path)] = find(a.path)
+        for a, b in self.expandable_pairs:
+            for bus in (a, b):
+                members = groups.setdefault(find(bus.path), [])
+                if bus not in members:
+                    members.append(bus)
+        for members in groups.values():
+            union = {}
+            for bus in members:
+                for name, child in bus.children.items():
+                    union.setdefault(name, child)
+            for bus in members:
+                for name, template in union.items():
+                    self._add_member(bus, name, template)
+
+    def _remove_absent_members(self) -> None:
+        """A member of an expandable connector that no connect reaches is not present (MLS 9.1.3):
+        its variables are removed, and an equation that reads one is an error."""
+        connected = {leaf.path for record in self.connects for side in (record.a, record.b) for leaf in side.leaves()}
+        absent = set()
+        for bus in [n for n in self.tree.nodes.values() if _is_expandable(n)]:
+            for member in bus.children.values():
+                leaves = [leaf.path for leaf in member.leaves()]
+                if leaves and not any(p in connected for p in leaves):
+                    absent.update(leaves)
+        if not absent:
+            return
+        readers = [(e.residual, e.span) for e in self.equations + self.initial]
+        for expr, span in readers + [(a.condition, a.span) for a in self.asserts]:
+            used = sorted(s.name for s in expr.free_symbols if s.name in absent)
+            if used:
+                self.error("EF025", f"`{used[0]}` is a member of an expandable connector that no connect makes "
+                           "present, so nothing can read it (MLS 9.1.3)", span)
+        for path in absent:
+            self.variables.pop(path, None)
+        self.interfaces = [(c, level) for c, level in self.interfaces if not any(l.path in absent for l in c.leaves())]
+
+    def _expandable_connect(self, eq: ast.ConnectEquation, scope: Scope, a: Instance, b: Instance) -> None:
+        """connect(ec1, ec2): each member of one connected to the member of that name of the other."""
+        for name in a.children:
+            if name not in b.children:
+                continue
+            refs = [ast.ComponentRef(ref.parts + (ast.RefPart(name),), ref.is_global, span=ref.span)
+                    for ref in (eq.a, eq.b)]
+            sides = [self._connectors(side.children[name], r, scope) for side, r in ((a, refs[0]), (b, refs[1]))]
+            for (x, x_inside), (y, y_inside) in zip(*sides):
+                text = f"connect({_strip(x.path, scope.path)}, {_strip(y.path, scope.path)})"
+                self.connects.append(ConnectRecord(x, y, x_inside, y_inside, scope.path, text, eq.span))
+
     def _connect(self, eq: ast.ConnectEquation, scope: Scope) -> None:
         sides = []
         for ref in (eq.a, eq.b):
@@ -820,7 +957,16 @@ class Flattener:
                 target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value, connect=True)
             except AbsentComponent:
                 return  # a connect to a conditional component that is absent is removed (MLS 4.4.5)
+            if isinstance(target, Instance) and _is_expandable(target):
+                sides.append(target)
+                continue
             sides.append(self._connectors(target, ref, scope))
+        if any(isinstance(side, Instance) for side in sides):
+            if not all(isinstance(side, Instance) for side in sides):
+                raise StructuralError("EF002", "an expandable connector can be connected only to another "
+                                      "expandable connector or through its members (MLS 9.1.3)", eq.span)
+            self._expandable_connect(eq, scope, sides[0], sides[1])
+            return
         a_list, b_list = sides
         if len(a_list) != len(b_list):
             self.error("EF002", f"cannot connect {len(a_list)} connectors to {len(b_list)}", eq.span)
@@ -1294,3 +1440,8 @@ def _leaf_pairs(record: ConnectRecord):
         other = leaves_b.get(leaf.path[len(record.a.path):])
         if other is not None:
             yield leaf, other
+
+
+def _is_expandable(node: Instance) -> bool:
+    """An instance (not an array) of an `expandable connector` class."""
+    return not node.is_array and node.cls.cdef is not None and node.cls.cdef.expandable

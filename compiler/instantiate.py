@@ -105,6 +105,8 @@ class Instance:
     flow: bool = False
     stream: bool = False
     """A stream variable (or a record of them) of a connector (MLS 15.1)."""
+    in_expandable: bool = False
+    """A member (or part of one) of an expandable connector: its causality adapts to the connection."""
     overdetermined: str = ""
     """Path of the overdetermined instance (a type or record with an `equalityConstraint`, MLS 9.4)
     this is or is part of, else empty."""
@@ -705,6 +707,7 @@ class Instantiator:
             variability=_stronger(node.variability, prefix.variability),
             causality=prefix.causality or (node.causality if node.in_connector or node.causality else None),
             flow=prefix.flow or node.flow, stream=prefix.stream or node.stream, overdetermined=overdetermined,
+            in_expandable=node.in_expandable or (node.cls.cdef is not None and node.cls.cdef.expandable),
             decl=decl, owner=lexical, parent=node.path,
             in_connector=node.in_connector or kind == "connector", enumeration=self._enumeration_of(type_cls),
         )
@@ -1160,6 +1163,8 @@ class Instantiator:
     def _protected(self, inst: Instance, name: str) -> bool:
         """Whether component `name` of `inst` is protected: declared so, or inherited by a protected extends."""
         info = self.class_info(inst.cls)
+        if name not in info.by_name:
+            return False  # a member a connect added to an expandable connector
         comp, _owner, via = info.components[info.by_name[name]]
         return comp.protected or any(e.protected for e in via)
 

@@ -523,6 +523,8 @@ class ClassDef(Node):
     protected: bool = False
     replaceable: bool = False
     """Declared `replaceable`: a redeclaration may put another class in its place (MLS 7.3)."""
+    expandable: bool = False
+    """`expandable connector`: its members come from the connections to it (MLS 9.1.3)."""
     redeclare: bool = False
     """Declared `redeclare`: it replaces the inherited class of its name."""
     constraint: Constraint | None = None

@@ -22,7 +22,7 @@ from .source import Span
 MAX_INTEGER_DIGITS = 309
 """An integer literal with more digits than this is beyond any Real (Python would also refuse
 to convert one of over 4,300 digits)."""
-UNSUPPORTED_PREFIXES = {"EXPANDABLE", "OPERATOR"}
+UNSUPPORTED_PREFIXES = {"OPERATOR"}
 OUTSIDE = "is not supported by mphlang (Modelica feature outside the .mph subset)"
 
 
@@ -59,10 +59,10 @@ class _Subscripts(Seq):
 
 
 class _Text(_Value):
-    __slots__ = ("text",)
+    __slots__ = ("text", "expandable")
 
     def __init__(self, text: str, span):
-        self.text, self.span = text, span
+        self.text, self.span, self.expandable = text, span, False
 
 
 class _Description(_Value):
@@ -373,15 +373,19 @@ class AstBuilder:
         whole = restriction.span.to(span) if span is not None else restriction.span  # from the first keyword
         return ast.ClassDef(spec.name, restriction.text, spec.body, partial="PARTIAL" in flags,
                             encapsulated="ENCAPSULATED" in flags, description=spec.description,
+                            expandable=restriction.expandable,
                             unsupported=self._claim_unsupported(whole), span=span)
 
     def class_restriction(self, span, children):
         for token in children[:-1]:
-            self._unsupported(token)
+            if token.type != "EXPANDABLE":
+                self._unsupported(token)
         main = children[-1]
         if main.type == "OPERATOR":
             self._unsupported(main)
-        return _Text(main.value if main.value in ast.RESTRICTIONS else "class", span)
+        text = _Text(main.value if main.value in ast.RESTRICTIONS else "class", span)
+        text.expandable = any(t.type == "EXPANDABLE" for t in children[:-1])
+        return text
 
     def long_class_specifier(self, span, children):
         name, body, end_name = children[0], children[-2], children[-1]

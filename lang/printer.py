@@ -337,7 +337,8 @@ def print_class(cls: ast.ClassDef, indent: int = 0) -> str:
 def _class_lines(cls: ast.ClassDef, indent: int) -> list[str]:
     pad = INDENT * indent
     head = (_redeclaration_prefix(cls) + ("final " if cls.final else "") + ("encapsulated " if cls.encapsulated else "")
-            + ("partial " if cls.partial else "") + f"{cls.restriction} {cls.name}")
+            + ("partial " if cls.partial else "") + ("expandable " if cls.expandable else "")
+            + f"{cls.restriction} {cls.name}")
     body = cls.body
     if isinstance(body, ast.ShortClassBody) and body.unspecified:
         return [f"{pad}{head} = enumeration(:){_description(cls.description, body.annotation)}{_constraint(cls)};"]

@@ -76,7 +76,7 @@ def test_fixtures_cover_every_required_kind():
 
 def test_each_unsupported_construct_is_named():
     messages = " ".join(d.message for d in reported(ERRORS / "unsupported_constructs.mph"))
-    for word in ("expandable", "external"):
+    for word in ("operator", "external"):
         assert f"`{word}` is not supported by mphlang" in messages or f"{word} (" in messages, word
 
 

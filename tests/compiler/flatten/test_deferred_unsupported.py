@@ -15,7 +15,7 @@ from mphlang.lang.parser import parse
 
 LIBRARY = """package P
   type Color = enumeration(:);
-  expandable connector Bus
+  operator record Bus
     Real x;
   end Bus;
   function external_f
@@ -41,8 +41,8 @@ def test_unused_classes_with_unsupported_constructs_do_not_refuse_the_file():
 
 
 @pytest.mark.parametrize("use, line, word", [
-    ("model M\n  P.Bus w;\nend M;\n", 3, "expandable"),
-    ("model M\n  connector C\n    extends P.Bus;\n  end C;\n  C c;\nend M;\n", 3, "expandable"),
+    ("model M\n  P.Bus w;\nend M;\n", 3, "operator"),
+    ("model M\n  connector C\n    extends P.Bus;\n  end C;\n  C c;\nend M;\n", 3, "operator"),
     ("model M\n  P.Color c;\nend M;\n", 2, "enumeration(:)"),
     ("model M\n  Real y = P.external_f(time);\nend M;\n", 9, "external"),
 ])
