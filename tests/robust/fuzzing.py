@@ -206,6 +206,8 @@ HOSTILE_DECLARATIONS = (
     "type TA extends Real; function equalityConstraint input TA a; input TA b; output Real r[0]; algorithm "
     "end equalityConstraint; end TA; TA ta;",
     "type TB extends Real; end TB; TB tb = time;", "Real a2[a2];",
+    "expandable connector EB end EB; EB eb; Real rb = eb.missing;",
+    "expandable connector EB Real d; end EB; EB eb(d = 1);",
 )
 HOSTILE_EQUATIONS = (
     "x = 1/0;", "der(time) = 1;", "time = 1;", "connect(x, x);", "der(der(der(q))) = q;", "0 = 0;",
@@ -217,7 +219,7 @@ HOSTILE_EQUATIONS = (
     "y = delay(y, -1);", "y = 1e309;", "y = 10^400;", "y = 1/(time - 1);", "y = log(time - 1);",
     "y = asin(time);", "y = sqrt(1 - time);", "der(y) = y^2 + 1;", "der(y) = exp(1000 * y);",
     "Connections.root(x);", "Connections.branch(x, y);", "Connections.potentialRoot(x, -1);",
-    "y = if Connections.isRoot(x) then 1 else 0;", "y = inStream(x);",
+    "y = if Connections.isRoot(x) then 1 else 0;", "y = inStream(x);", "connect(x, bus.x);",
 )
 
 
