@@ -68,6 +68,8 @@ class ConnectionResult:
     """Inside inputs that no connection feeds (flatten checks them against bindings and equations)."""
     asserts: list[FlatAssert] = field(default_factory=list)
     """Connected constants and parameters must be equal (MLS §9.2): checked like `assert`s."""
+    streams: bool = False
+    """Whether any connection set carries stream variables (then `inStream` variables are defined)."""
     in_stream: dict = field(default_factory=dict)
     """Stream variable path -> `inStream` of it where it is an inside connector's (MLS 15.2); a
     variable not there is alone in its set: its `inStream` is itself."""
@@ -170,10 +172,20 @@ def _groups(sets: _UnionFind, members: dict) -> list[list]:
     return list(groups.values())
 
 
+def paired_leaves(record: ConnectRecord) -> list[tuple[Instance, Instance]]:
+    """The scalar variables of the two connectors with the same relative names, in the order of `a`."""
+    leaves_a, leaves_b = _leaves_by_name(record)
+    return [(leaf, leaves_b[name]) for name, leaf in leaves_a.items() if name in leaves_b]
+
+
+def _leaves_by_name(record: ConnectRecord) -> tuple[dict, dict]:
+    return ({_relative(leaf.path, record.a.path): leaf for leaf in record.a.leaves()},
+            {_relative(leaf.path, record.b.path): leaf for leaf in record.b.leaves()})
+
+
 def _pair_leaves(record: ConnectRecord, errors: list[Diagnostic]) -> list[tuple[Instance, Instance]]:
     """Corresponding scalar variables of the two connectors; EF002 when their structures differ."""
-    leaves_a = {_relative(leaf.path, record.a.path): leaf for leaf in record.a.leaves()}
-    leaves_b = {_relative(leaf.path, record.b.path): leaf for leaf in record.b.leaves()}
+    leaves_a, leaves_b = _leaves_by_name(record)
     mismatch = sorted(set(leaves_a) ^ set(leaves_b))
     if not mismatch:
         mismatch = [n for n in leaves_a if (leaves_a[n].flow, leaves_a[n].stream) != (leaves_b[n].flow,
@@ -263,6 +275,7 @@ def _stream_set(keys: list, members: dict, record: ConnectRecord, flow_of, resul
             return _positive_max(-flow), symbolic.var(path)
         return _positive_max(flow), in_stream_symbol(path)
 
+    result.streams = True
     supplies = {key: supply(key) for key in keys}
 
     def mix(excluded):

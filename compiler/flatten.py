@@ -95,7 +95,7 @@ from ..lang.diagnostics import CompileError, Diagnostic, Note, printable
 from ..lang.source import Span
 from . import arrays, astutil, experiment, records, restrictions, symbolic
 from . import symengine_api as api
-from .connections import ConnectRecord, in_stream_symbol, resolve_connections
+from .connections import ConnectRecord, in_stream_symbol, paired_leaves, resolve_connections
 from .overconstrained import ConnectionGraph, is_rooted, spanning_tree
 from .flat import (
     FlatAssert, FlatDelay, FlatEquation, FlatModel, FlatVariable, FlatWhen, Origin, OriginKind, Sources, Variability,
@@ -176,6 +176,8 @@ class Flattener:
         self.root_queries: dict[str, tuple[str, str]] = {}
         """Placeholder symbol name -> (`isRoot` or `rooted`, overdetermined path), decided at the end."""
         self.in_streams: dict[str, tuple[Instance, Span | None]] = {}
+        self.buses: list[Instance] = []
+        """The expandable connector instances (MLS 9.1.3), found before the equations are read."""
         self.expandable_pairs: list[tuple[Instance, Instance]] = []
         """connects between two expandable connectors (their members are united, MLS 9.1.3)."""
         """Stream variables whose `inStream` an equation reads -> (variable, the first use)."""
@@ -543,6 +545,8 @@ class Flattener:
     def _define_in_streams(self, result) -> None:
         """A variable `inStream(p)` and its equation for every one an equation reads, and for those
         their definitions read in turn (an outside connector's comes from the level above)."""
+        if not self.in_streams and not result.streams:
+            return
         pending = list(self.in_streams) + [p for eq in result.equations for p in _in_stream_paths(eq.residual)]
         defined: set[str] = set()
         while pending:
@@ -620,12 +624,16 @@ class Flattener:
             raise StructuralError("EP014", f"`Connections.{name}` is not supported by mphlang (Modelica feature "
                                   "outside the .mph subset)", eq.span)
 
-    def _overdetermined_node(self, ref, scope: Scope) -> str:
-        """The path of the overdetermined instance (type or record with `equalityConstraint`) `ref` names."""
+    def _locate_connected(self, ref: ast.ComponentRef, scope: Scope):
+        """What `ref` names as an argument of `connect` or of a `Connections` operator (conditional
+        components allowed, subscripts evaluated)."""
         def index_value(sub, end):
             return self.builder._index(sub, scope.path, scope.lexical, scope.loop, end)
-        target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value, connect=True) \
-            if isinstance(ref, ast.ComponentRef) else None
+        return self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value, connect=True)
+
+    def _overdetermined_node(self, ref, scope: Scope) -> str:
+        """The path of the overdetermined instance (type or record with `equalityConstraint`) `ref` names."""
+        target = self._locate_connected(ref, scope) if isinstance(ref, ast.ComponentRef) else None
         if not isinstance(target, Instance) or target.overdetermined != target.path:
             shown = ref.dotted if isinstance(ref, ast.ComponentRef) else "this argument"
             raise StructuralError("EF105", f"`{shown}` is not an overdetermined type or record (one with an "
@@ -646,8 +654,10 @@ class Flattener:
     def _break_loops(self) -> set:
         """The spanning tree of the overdetermined connections: the (record, node a, node b) pairs of the
         connects it breaks, whose `equalityConstraint` residues are added here (MLS 9.4.2)."""
+        if not self.builder.equality_constraints:
+            return set()  # no overdetermined instance: no graph (the usual model)
         for index, record in enumerate(self.connects):
-            pairs = {(a.overdetermined, b.overdetermined) for a, b in _leaf_pairs(record)
+            pairs = {(a.overdetermined, b.overdetermined) for a, b in paired_leaves(record)
                      if a.overdetermined and b.overdetermined}
             self.graph.connects += [(a, b, index) for a, b in sorted(pairs)]
         if self.graph.empty:
@@ -822,10 +832,10 @@ class Flattener:
         """Members that connects add to expandable connectors, before any equation reads them: a
         `connect(m.ro, ec.ro)` with `ro` undeclared makes `ec.ro` of the type of `m.ro`, and the
         expandable connectors connected to each other get the union of their members."""
-        buses = [n for n in self.tree.nodes.values() if _is_expandable(n)]
-        if not buses:
+        self.buses = [n for n in self.tree.nodes.values() if _is_expandable(n)]
+        if not self.buses:
             return
-        for bus in buses:
+        for bus in self.buses:
             for name, mod in bus.mod.children.items():
                 self.error("EF002", f"`{bus.path}.{name}` is a member of an expandable connector, which cannot be "
                            "modified: it takes what is connected to it (MLS 9.1.3)", mod.span or bus.span)
@@ -854,19 +864,17 @@ class Flattener:
 
     def _bus_side(self, ref: ast.ComponentRef, scope: Scope):
         """The instance `ref` names, or (expandable connector, member name) for a member not there yet."""
-        def index_value(sub, end):
-            return self.builder._index(sub, scope.path, scope.lexical, scope.loop, end)
         if len(ref.parts) > 1 and not ref.parts[-1].subscripts:
             prefix = ast.ComponentRef(ref.parts[:-1], ref.is_global, span=ref.span)
             try:
-                bus = self.builder.locate(prefix, scope.path, scope.lexical, scope.loop, index_value, connect=True)
+                bus = self._locate_connected(prefix, scope)
             except (StructuralError, CompileError):
                 bus = None
             name = ref.parts[-1].name
             if isinstance(bus, Instance) and _is_expandable(bus) and self.builder.child(bus, name) is None:
                 return bus, name
         try:
-            return self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value, connect=True)
+            return self._locate_connected(ref, scope)
         except (StructuralError, CompileError):
             return None  # the main pass reports it
 
@@ -917,9 +925,11 @@ class Flattener:
     def _remove_absent_members(self) -> None:
         """A member of an expandable connector that no connect reaches is not present (MLS 9.1.3):
         its variables are removed, and an equation that reads one is an error."""
+        if not self.buses:
+            return
         connected = {leaf.path for record in self.connects for side in (record.a, record.b) for leaf in side.leaves()}
         absent = set()
-        for bus in [n for n in self.tree.nodes.values() if _is_expandable(n)]:
+        for bus in self.buses:
             for member in bus.children.values():
                 leaves = [leaf.path for leaf in member.leaves()]
                 if leaves and not any(p in connected for p in leaves):
@@ -951,10 +961,8 @@ class Flattener:
     def _connect(self, eq: ast.ConnectEquation, scope: Scope) -> None:
         sides = []
         for ref in (eq.a, eq.b):
-            def index_value(sub, end, ref=ref):
-                return self.builder._index(sub, scope.path, scope.lexical, scope.loop, end)
             try:
-                target = self.builder.locate(ref, scope.path, scope.lexical, scope.loop, index_value, connect=True)
+                target = self._locate_connected(ref, scope)
             except AbsentComponent:
                 return  # a connect to a conditional component that is absent is removed (MLS 4.4.5)
             if isinstance(target, Instance) and _is_expandable(target):
@@ -1432,14 +1440,6 @@ def _graph_operator(call: ast.Call) -> str | None:
         return parts[1].name
     return None
 
-
-def _leaf_pairs(record: ConnectRecord):
-    """The corresponding scalar variables of a connect's two connectors (same relative names)."""
-    leaves_b = {leaf.path[len(record.b.path):]: leaf for leaf in record.b.leaves()}
-    for leaf in record.a.leaves():
-        other = leaves_b.get(leaf.path[len(record.a.path):])
-        if other is not None:
-            yield leaf, other
 
 
 def _is_expandable(node: Instance) -> bool:

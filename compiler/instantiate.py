@@ -676,7 +676,8 @@ class Instantiator:
             mods.insert(0, Mod(binding=replace(whole, fields=whole.fields + ((len(whole.index), comp.name),)),
                                span=node.mod.span))
         mods += [self._extends_mod(node.path, ext, info).children.get(comp.name) for ext in via]
-        chain = [r for r in self.merge_all(mods, comp.name).redeclare if isinstance(r.element, ast.Component)]
+        chain = [r for m in mods if m is not None for r in m.redeclare  # outermost first, as merge orders them
+                 if isinstance(r.element, ast.Component)]
         chain.append(Redeclared(comp, owner, node.path))  # the effective declaration first
         self._check_redeclarations(comp, chain)
         decl, lexical = chain[0].element, chain[0].lexical
@@ -794,6 +795,10 @@ class Instantiator:
     def _check_subtype(self, new: ast.Component, lexical: ClassRef, constraint, span: Span | None) -> None:
         """EI034 unless the type of declaration `new` is a subtype of `constraint` (MLS 6.4: every
         public element of the constraining type, of a compatible type, and the same dimensions)."""
+        key = ("#subtype-of", id(new), id(lexical), id(constraint[0]))
+        if key in self._types:  # checked once per declaration, not per instance of it
+            return
+        self._types[key] = ()
         new_cls, new_base, _mods, _prefix, new_dims = self._declared_type(new, lexical)
         con_cls, con_base, con_dims = constraint
         problem = self._subtype_problem(new_cls, new_base, con_cls, con_base)
@@ -1004,7 +1009,8 @@ class Instantiator:
         for _ in range(64):
             if cls is None or cls.cdef is None:
                 return None
-            if any(isinstance(e, ast.ClassDef) and e.name == "equalityConstraint" for e in cls.elements()):
+            found = self.world.member(cls, "equalityConstraint")  # cached per class: this runs per component
+            if found is not None and found.cls is not None:
                 return cls
             extended = _type_extends(cls)
             cls = self.world.resolve_base(extended, cls, quiet=True) if extended is not None \

@@ -30,7 +30,7 @@ from __future__ import annotations
 from dataclasses import fields, is_dataclass
 
 from ..lang import ast
-from ..lang.diagnostics import Diagnostic, Note
+from ..lang.diagnostics import CompileError, Diagnostic, Note
 from .lookup import BUILTIN_TYPES, ClassRef, ClassWorld
 
 BASE_KINDS = {
@@ -397,6 +397,8 @@ def _balance(node, tree) -> Diagnostic | None:
 
 def _residue_count(tree, path: str) -> int | None:
     """The size of the `residue` output of the `equalityConstraint` of overdetermined instance `path`."""
+    from .instantiate import StructuralError  # instantiate builds on this module
+
     builder = tree.builder
     found = builder.world.member(builder.equality_constraints[path], "equalityConstraint")
     if found is None or found.cls is None:
@@ -408,6 +410,6 @@ def _residue_count(tree, path: str) -> int | None:
     for dim in outputs[0].dims + outputs[0].type_dims:
         try:
             size *= int(builder.evaluate(dim, None, found.cls, {}, "the size of a residue"))
-        except Exception:  # noqa: BLE001 - a size the function's own check reports
+        except (StructuralError, CompileError):  # a size the function's own check reports
             return None
     return size
